@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.21)
+project(hyperx VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Header-only C++20 library for HyperX and VariBAD meta-reinforcement learning")
+
+option(HYPERX_BUILD_TESTS "Build the unit tests (GoogleTest, run with CTest)" ${PROJECT_IS_TOP_LEVEL})
+option(HYPERX_BUILD_EXAMPLES "Build the example trainers" ${PROJECT_IS_TOP_LEVEL})
+option(HYPERX_BUILD_BENCHMARKS "Build the kernel benchmarks (Google Benchmark)" ${PROJECT_IS_TOP_LEVEL})
+option(HYPERX_NATIVE "Compile all of the project's own executables with -march=native" OFF)
+option(HYPERX_NATIVE_BENCHMARKS "Compile the benchmarks with -march=native (they run where built)" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# ---- the library: headers only, Eigen is its one dependency -------------------------------
+add_library(hyperx INTERFACE)
+add_library(hyperx::hyperx ALIAS hyperx)
+target_compile_features(hyperx INTERFACE cxx_std_20)
+target_include_directories(hyperx INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(hyperx INTERFACE Eigen3::Eigen)
+
+# ---- flags for the project's own targets (never exported) ---------------------------------
+add_library(hyperx_project_options INTERFACE)
+target_compile_options(hyperx_project_options INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Werror>
+  $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<CONFIG:Release>>:-O3>)
+if(HYPERX_NATIVE)
+  target_compile_options(hyperx_project_options INTERFACE -march=native)
+endif()
+
+# ---- install + package config ------------------------------------------------------------
+install(TARGETS hyperx EXPORT hyperxTargets)
+install(DIRECTORY include/hyperx DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT hyperxTargets NAMESPACE hyperx:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/hyperx)
+configure_package_config_file(cmake/hyperxConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/hyperxConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/hyperx)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/hyperxConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/hyperxConfig.cmake ${PROJECT_BINARY_DIR}/hyperxConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/hyperx)
+
+if(HYPERX_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HYPERX_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+if(HYPERX_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()

@@ -1,0 +1,1 @@
+# Example trainers arrive with the agent (see docs/architecture.md).

@@ -1,0 +1,75 @@
+// Running mean and variance of a stream of vectors, merged batch by batch.
+#pragma once
+
+#include "hyperx/core/error.hpp"
+#include "hyperx/core/types.hpp"
+
+namespace hyperx {
+
+/// Per-feature running mean and (population) variance.
+///
+/// Each batch (features x samples) is merged with the parallel update of Chan, Golub and
+/// LeVeque (1979): with delta = mean_B - mean_A and n = n_A + n_B,
+///   mean = mean_A + delta * n_B / n
+///   M2   = var_A * n_A + var_B * n_B + delta^2 * n_A * n_B / n,   var = M2 / n.
+/// Statistics are kept in double whatever the data's scalar type. The count starts at
+/// `initial_count` (1e-4 in the baselines' VecNormalize, which the reference uses) so that
+/// the first normalisation is defined.
+class RunningMeanStd {
+ public:
+  explicit RunningMeanStd(Index dim, double initial_count = 1e-4)
+      : mean_(Vector<double>::Zero(dim)), var_(Vector<double>::Ones(dim)), count_(initial_count) {
+    detail::require_positive("RunningMeanStd: dim", dim);
+    detail::require(initial_count > 0, "RunningMeanStd: initial_count must be > 0, got ",
+                    initial_count);
+  }
+
+  /// Merge a batch, one sample per column.
+  template <class Derived>
+  void update(const Eigen::MatrixBase<Derived>& batch) {
+    detail::require_rows("RunningMeanStd::update: batch", batch, dim());
+    detail::require(batch.cols() > 0, "RunningMeanStd::update: batch must have >= 1 column");
+    detail::require_finite("RunningMeanStd::update: batch", batch);
+    const Matrix<double> x = batch.template cast<double>();
+    const double n_b = static_cast<double>(x.cols());
+    const Vector<double> mean_b = x.rowwise().mean();
+    const Vector<double> var_b = (x.colwise() - mean_b).array().square().rowwise().mean();
+    merge(mean_b, var_b, n_b);
+  }
+
+  /// Merge precomputed batch moments (mean, population variance, count).
+  void merge(const Vector<double>& mean_b, const Vector<double>& var_b, double n_b) {
+    detail::require_shape("RunningMeanStd::merge: mean", mean_b, dim(), 1);
+    detail::require_shape("RunningMeanStd::merge: var", var_b, dim(), 1);
+    detail::require(n_b > 0, "RunningMeanStd::merge: count must be > 0, got ", n_b);
+    const Vector<double> delta = mean_b - mean_;
+    const double n = count_ + n_b;
+    mean_ += delta * (n_b / n);
+    const Vector<double> m2 =
+        var_ * count_ + var_b * n_b + delta.array().square().matrix() * (count_ * n_b / n);
+    var_ = m2 / n;
+    count_ = n;
+  }
+
+  [[nodiscard]] Index dim() const { return mean_.size(); }
+  [[nodiscard]] const Vector<double>& mean() const { return mean_; }
+  [[nodiscard]] const Vector<double>& var() const { return var_; }
+  [[nodiscard]] double count() const { return count_; }
+
+  /// Restore saved statistics (checkpoints).
+  void set(const Vector<double>& mean, const Vector<double>& var, double count) {
+    detail::require_shape("RunningMeanStd::set: mean", mean, dim(), 1);
+    detail::require_shape("RunningMeanStd::set: var", var, dim(), 1);
+    detail::require(count > 0, "RunningMeanStd::set: count must be > 0, got ", count);
+    mean_ = mean;
+    var_ = var;
+    count_ = count;
+  }
+
+ private:
+  Vector<double> mean_;
+  Vector<double> var_;
+  double count_;
+};
+
+}  // namespace hyperx

@@ -1,0 +1,112 @@
+// Diagonal Gaussian policy head with a learned, state-independent log standard deviation.
+#pragma once
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "hyperx/core/error.hpp"
+#include "hyperx/core/rng.hpp"
+#include "hyperx/core/types.hpp"
+#include "hyperx/nn/init.hpp"
+#include "hyperx/nn/parameter_arena.hpp"
+
+namespace hyperx::nn {
+
+/// pi(a | s) = N(mean(s), diag(sigma^2)) with sigma = max(min_std, exp(log_std)).
+///
+/// The mean comes from the network (A x B); log_std (A) is a parameter of this head,
+/// initialised to log(init_std). Where sigma is clamped at min_std its gradient is zero.
+template <class Scalar>
+class DiagGaussian {
+ public:
+  DiagGaussian(ParameterArena<Scalar>& arena, const std::string& name, Index action_dim,
+               double init_std = 1.0, double min_std = 1e-6)
+      : arena_(&arena), min_std_(static_cast<Scalar>(min_std)) {
+    detail::require_positive("DiagGaussian: action_dim", action_dim);
+    detail::require(init_std > 0 && std::isfinite(init_std),
+                    "DiagGaussian: init_std must be positive and finite, got ", init_std);
+    detail::require(min_std >= 0, "DiagGaussian: min_std must be >= 0, got ", min_std);
+    typename ParameterArena<Scalar>::GroupScope scope(arena, name);
+    log_std_ = arena.add("log_std", action_dim, 1);
+    init::constant(arena.value(log_std_), std::log(init_std));
+  }
+
+  [[nodiscard]] Index action_dim() const { return log_std_.rows; }
+  [[nodiscard]] MatrixMap<Scalar> log_std() { return arena_->value(log_std_); }
+
+  /// sigma per action dimension, after the min_std clamp.
+  [[nodiscard]] Vector<Scalar> stddev() const {
+    return carena().value(log_std_).col(0).array().exp().max(min_std_).matrix();
+  }
+
+  /// log pi(a | s) per column: sum_i [ -((a_i - mu_i) / sigma_i)^2 / 2 - log sigma_i - log(2 pi) / 2 ].
+  [[nodiscard]] RowVector<Scalar> log_prob(const MatrixRef<Scalar>& mean,
+                                           const MatrixRef<Scalar>& actions) const {
+    check(mean, "log_prob: mean");
+    detail::require_shape("DiagGaussian::log_prob: actions", actions, mean.rows(), mean.cols());
+    const Vector<Scalar> sigma = stddev();
+    const Array inv = sigma.array().inverse();
+    const Scalar log_norm = sigma.array().log().sum() + Scalar(0.5) * log2pi() * Scalar(action_dim());
+    const Matrix<Scalar> u = ((actions - mean).array().colwise() * inv).matrix();
+    return (Scalar(-0.5) * u.array().square().colwise().sum()).matrix().array() - log_norm;
+  }
+
+  /// Entropy per sample (the same for every state): sum_i [ 1/2 + log(2 pi)/2 + log sigma_i ].
+  [[nodiscard]] Scalar entropy() const {
+    return (Scalar(0.5) + Scalar(0.5) * log2pi()) * Scalar(action_dim()) +
+           stddev().array().log().sum();
+  }
+
+  /// a = mean + sigma * eps, eps ~ N(0, I).
+  [[nodiscard]] Matrix<Scalar> sample(const MatrixRef<Scalar>& mean, Rng& rng) const {
+    check(mean, "sample: mean");
+    const Vector<Scalar> sigma = stddev();
+    Matrix<Scalar> a(mean.rows(), mean.cols());
+    for (Index c = 0; c < a.cols(); ++c)
+      for (Index r = 0; r < a.rows(); ++r)
+        a(r, c) = mean(r, c) + sigma(r) * static_cast<Scalar>(rng.normal());
+    return a;
+  }
+
+  /// The deterministic action: the mean.
+  [[nodiscard]] Matrix<Scalar> mode(const MatrixRef<Scalar>& mean) const { return mean; }
+
+  /// Backward of  L = sum_b dlogp_b log pi(a_b | s_b) + dentropy * B * entropy:
+  ///   dL/dmu = dlogp * (a - mu) / sigma^2   (into `dmean`, when not null),
+  ///   dL/dlog_std_i += sum_b dlogp_b (((a - mu)/sigma)^2 - 1) + B dentropy  (accumulated; zero
+  ///   where sigma is clamped).
+  /// `dentropy` is the upstream gradient of each sample's entropy, so a loss with the mean
+  /// entropy over the batch passes its coefficient divided by B.
+  void backward(const MatrixRef<Scalar>& mean, const MatrixRef<Scalar>& actions,
+                const Eigen::Ref<const RowVector<Scalar>>& dlogp, Scalar dentropy,
+                Matrix<Scalar>* dmean) {
+    check(mean, "backward: mean");
+    detail::require_shape("DiagGaussian::backward: actions", actions, mean.rows(), mean.cols());
+    detail::require_shape("DiagGaussian::backward: dlogp", dlogp, 1, mean.cols());
+    const Vector<Scalar> sigma = stddev();
+    const Array inv = sigma.array().inverse();
+    const Matrix<Scalar> u = ((actions - mean).array().colwise() * inv).matrix();
+    if (dmean) *dmean = ((u.array().colwise() * inv).matrix() * dlogp.asDiagonal());
+    Vector<Scalar> dls = (u.array().square() - Scalar(1)).matrix() * dlogp.transpose();
+    dls.array() += dentropy * Scalar(mean.cols());
+    const auto ls = arena_->value(log_std_).col(0).array();
+    arena_->grad(log_std_).col(0).array() += (ls.exp() >= min_std_).select(dls.array(), Scalar(0));
+  }
+
+ private:
+  using Array = Eigen::Array<Scalar, Eigen::Dynamic, 1>;
+  static constexpr Scalar log2pi() {
+    return static_cast<Scalar>(1.8378770664093454835606594728112);  // log(2 pi)
+  }
+  void check(const MatrixRef<Scalar>& mean, const char* what) const {
+    detail::require_rows((std::string("DiagGaussian::") + what).c_str(), mean, action_dim());
+  }
+  [[nodiscard]] const ParameterArena<Scalar>& carena() const { return *arena_; }
+
+  ParameterArena<Scalar>* arena_;
+  Param log_std_;
+  Scalar min_std_;
+};
+
+}  // namespace hyperx::nn

@@ -1,0 +1,42 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Few, focused executables: header-only templates compile slowly.
+function(hyperx_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE hyperx::hyperx hyperx_project_options GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    HYPERX_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# core/ and optim/: RNG, running statistics, errors, Adam, clipping, schedules, determinism.
+hyperx_add_test(hyperx_core_tests
+  core/test_rng.cpp
+  core/test_running_mean_std.cpp
+  core/test_errors.cpp
+  optim/test_optim.cpp)
+
+# nn/: finite-difference gradient checks in double for every module and one composite.
+hyperx_add_test(hyperx_nn_tests
+  nn/test_gradients.cpp
+  nn/test_modules.cpp)
+
+# PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
+  find_package(nlohmann_json 3 REQUIRED)
+  hyperx_add_test(hyperx_fixture_tests nn/test_torch_fixtures.cpp)
+  target_link_libraries(hyperx_fixture_tests PRIVATE nlohmann_json::nlohmann_json)
+endif()
+
+# The installed package works for a downstream project: install into a scratch prefix, then
+# configure and build tests/consumer against it with find_package(hyperx CONFIG REQUIRED).
+add_test(NAME install_and_consume
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DBUILD_DIR=${PROJECT_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_check
+    -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
+set_tests_properties(install_and_consume PROPERTIES LABELS "install" TIMEOUT 600)

@@ -1,0 +1,6 @@
+# A downstream project: it knows hyperx only through its installed package config.
+cmake_minimum_required(VERSION 3.21)
+project(hyperx_consumer LANGUAGES CXX)
+find_package(hyperx 0.1 CONFIG REQUIRED)
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE hyperx::hyperx)
