@@ -1,0 +1,27 @@
+# Kernel benchmarks (Google Benchmark). Run them with tools/run.sh; see docs/performance.md.
+find_package(benchmark REQUIRED)
+
+# Flags shared by the benchmark executables. -march=native lives here and not on hyperx::hyperx:
+# benchmarks run on the machine that built them, the installed headers must stay portable.
+add_library(hyperx_benchmark_options INTERFACE)
+target_link_libraries(hyperx_benchmark_options INTERFACE hyperx::hyperx hyperx_project_options
+                                                         benchmark::benchmark)
+if(HYPERX_NATIVE_BENCHMARKS AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(hyperx_benchmark_options INTERFACE -march=native)
+endif()
+
+add_executable(hyperx_kernel_benchmarks kernels.cpp)
+target_link_libraries(hyperx_kernel_benchmarks PRIVATE hyperx_benchmark_options)
+
+# Eigen GEMM against OpenBLAS sgemm at the same shapes: the evidence for not depending on an
+# external BLAS. Optional, built only where OpenBLAS (Debian: libopenblas-dev) is installed.
+find_package(OpenBLAS CONFIG QUIET)
+if(OpenBLAS_FOUND)
+  add_executable(hyperx_gemm_blas_benchmarks gemm_blas.cpp)
+  target_include_directories(hyperx_gemm_blas_benchmarks SYSTEM PRIVATE ${OpenBLAS_INCLUDE_DIRS})
+  target_link_libraries(hyperx_gemm_blas_benchmarks PRIVATE hyperx_benchmark_options
+                                                            ${OpenBLAS_LIBRARIES})
+  message(STATUS "hyperx: OpenBLAS ${OpenBLAS_VERSION} found, building hyperx_gemm_blas_benchmarks")
+else()
+  message(STATUS "hyperx: OpenBLAS not found, hyperx_gemm_blas_benchmarks is not built")
+endif()
