@@ -23,6 +23,11 @@ hyperx_add_test(hyperx_nn_tests
   nn/test_gradients.cpp
   nn/test_modules.cpp)
 
+# env/: the paper's environments, the BAMDP wrapper, the vector runner.
+hyperx_add_test(hyperx_env_tests
+  env/test_environments.cpp
+  env/test_bamdp.cpp)
+
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
   find_package(nlohmann_json 3 REQUIRED)

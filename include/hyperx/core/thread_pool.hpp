@@ -1,0 +1,100 @@
+// A small fixed thread pool for data-parallel loops (stepping expensive environments).
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "hyperx/core/error.hpp"
+#include "hyperx/core/types.hpp"
+
+namespace hyperx {
+
+/// `parallel_for(n, f)` runs f(0..n-1) on `threads` threads (the caller is one of them).
+/// Work is split statically, index i on thread i % threads, so which thread computes what
+/// never depends on timing. The first exception thrown by f is rethrown in the caller.
+class ThreadPool {
+ public:
+  explicit ThreadPool(unsigned threads = 1) : threads_(threads) {
+    detail::require(threads >= 1, "ThreadPool: threads must be >= 1, got ", threads);
+    for (unsigned w = 1; w < threads; ++w) workers_.emplace_back([this, w] { work(w); });
+  }
+  ~ThreadPool() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& t : workers_) t.join();
+  }
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
+
+  [[nodiscard]] unsigned threads() const { return threads_; }
+
+  void parallel_for(Index n, const std::function<void(Index)>& f) {
+    if (threads_ == 1 || n <= 1) {
+      for (Index i = 0; i < n; ++i) f(i);
+      return;
+    }
+    {
+      std::lock_guard lock(mutex_);
+      task_ = &f;
+      n_ = n;
+      pending_ = threads_ - 1;
+      error_ = nullptr;
+      ++generation_;
+    }
+    wake_.notify_all();
+    run_share(0);
+    std::unique_lock lock(mutex_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+    task_ = nullptr;
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  void run_share(unsigned w) {
+    try {
+      for (Index i = w; i < n_; i += threads_) (*task_)(i);
+    } catch (...) {
+      std::lock_guard lock(mutex_);
+      if (!error_) error_ = std::current_exception();
+    }
+  }
+
+  void work(unsigned w) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      {
+        std::unique_lock lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+      }
+      run_share(w);
+      {
+        std::lock_guard lock(mutex_);
+        --pending_;
+      }
+      done_.notify_one();
+    }
+  }
+
+  unsigned threads_;
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(Index)>* task_ = nullptr;
+  Index n_ = 0;
+  unsigned pending_ = 0;
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+  std::exception_ptr error_;
+};
+
+}  // namespace hyperx

@@ -1,0 +1,104 @@
+// The Environment concept: what a meta-RL task family must provide.
+#pragma once
+
+#include <concepts>
+#include <optional>
+
+#include "hyperx/core/rng.hpp"
+#include "hyperx/core/types.hpp"
+#include "hyperx/env/spaces.hpp"
+
+namespace hyperx::env {
+
+/// What a step reports besides observation, reward and done.
+struct StepInfo {
+  Vector<double> task;                 ///< the current task (goal position, goal slots, ...)
+  std::optional<bool> success;         ///< where the environment defines success
+  std::optional<double> dense_reward;  ///< where a dense and a sparse reward both exist
+  std::optional<double> sparse_reward;
+};
+
+/// The result of one MDP step.
+struct StepResult {
+  Vector<double> observation;
+  double reward = 0;
+  bool done = false;  ///< the MDP episode ended (its horizon was reached)
+  StepInfo info;
+};
+
+/// The two kinds of action space.
+template <class S>
+concept ActionSpace = std::same_as<S, Box> || std::same_as<S, Discrete>;
+
+/// A task family for meta-RL. `E::Action` is `Vector<double>` for a Box action space and
+/// `Index` for a Discrete one. Tasks are vectors of `task_dim()` numbers.
+///
+///   observation_space()  Box of the observations
+///   action_space()       Box or Discrete
+///   max_episode_steps()  horizon H of one MDP episode
+///   task_dim()           length of a task vector
+///   sample_task(rng)     a task from the task distribution
+///   set_task(task), task()
+///   reset()              the first observation of a new MDP episode (task kept)
+///   step(action)         StepResult; Box actions outside the bounds are clipped
+///   truncates_at_horizon whether the horizon end is a time-limit truncation ("bad
+///                        transition" for proper time limits), as gym's TimeLimit reports it
+template <class E>
+concept Environment = requires(E e, const E ce, Rng& rng, const Vector<double>& task,
+                               const typename E::Action& action) {
+  typename E::Action;
+  { ce.observation_space() } -> std::convertible_to<Box>;
+  { ce.action_space() } -> ActionSpace;
+  { ce.max_episode_steps() } -> std::convertible_to<Index>;
+  { ce.task_dim() } -> std::convertible_to<Index>;
+  { e.sample_task(rng) } -> std::convertible_to<Vector<double>>;
+  e.set_task(task);
+  { ce.task() } -> std::convertible_to<Vector<double>>;
+  { e.reset() } -> std::convertible_to<Vector<double>>;
+  { e.step(action) } -> std::same_as<StepResult>;
+  { E::truncates_at_horizon } -> std::convertible_to<bool>;
+};
+
+/// Optional: a finite task set with ids (for task-id decoders and coverage tests).
+template <class E>
+concept HasTaskIds = Environment<E> && requires(const E ce) {
+  { ce.num_tasks() } -> std::convertible_to<Index>;
+  { ce.task_id() } -> std::convertible_to<Index>;
+};
+
+/// Optional: the exact Bayesian belief over tasks (for a belief oracle).
+template <class E>
+concept HasBelief = Environment<E> && requires(const E ce) {
+  { ce.belief() } -> std::convertible_to<Vector<double>>;
+};
+
+template <class E>
+concept DiscreteActions = Environment<E> && std::same_as<typename E::Action, Index>;
+
+/// Fails with one readable sentence per missing piece instead of a wall of template errors.
+template <class E>
+constexpr bool check_environment() {
+  static_assert(requires { typename E::Action; },
+                "hyperx::Environment: the type needs a nested `Action` type (Vector<double> for "
+                "Box actions, Index for Discrete ones)");
+  static_assert(requires(const E ce) { { ce.observation_space() } -> std::convertible_to<Box>; },
+                "hyperx::Environment: needs `Box observation_space() const`");
+  static_assert(requires(const E ce) { { ce.action_space() } -> ActionSpace; },
+                "hyperx::Environment: needs `action_space() const` returning Box or Discrete");
+  static_assert(requires(const E ce) { { ce.max_episode_steps() } -> std::convertible_to<Index>; },
+                "hyperx::Environment: needs `Index max_episode_steps() const` (the horizon H)");
+  static_assert(requires(E e, Rng& rng) { { e.sample_task(rng) } -> std::convertible_to<Vector<double>>; },
+                "hyperx::Environment: needs `Vector<double> sample_task(Rng&)`");
+  static_assert(requires(E e, const E ce, const Vector<double>& t) { e.set_task(t); ce.task(); ce.task_dim(); },
+                "hyperx::Environment: needs `set_task(const Vector<double>&)`, `task() const` and "
+                "`task_dim() const`");
+  static_assert(requires(E e) { { e.reset() } -> std::convertible_to<Vector<double>>; },
+                "hyperx::Environment: needs `Vector<double> reset()` returning the first observation");
+  static_assert(requires(E e, const typename E::Action& a) { { e.step(a) } -> std::same_as<StepResult>; },
+                "hyperx::Environment: needs `StepResult step(const Action&)`");
+  static_assert(requires { { E::truncates_at_horizon } -> std::convertible_to<bool>; },
+                "hyperx::Environment: needs `static constexpr bool truncates_at_horizon`");
+  return true;
+}
+
+}  // namespace hyperx::env

@@ -1,0 +1,152 @@
+// N BAMDPs stepped in lock-step, one column per environment.
+#pragma once
+
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "hyperx/core/error.hpp"
+#include "hyperx/core/rng.hpp"
+#include "hyperx/core/thread_pool.hpp"
+#include "hyperx/env/bamdp.hpp"
+
+namespace hyperx::env {
+
+/// The batched result of one step of all environments (column i = environment i).
+struct VecStep {
+  Matrix<double> observations;       ///< what the step produced, before any reset
+  Matrix<double> next_observations;  ///< what to act from next (see VecEnv::step)
+  RowVector<double> rewards;
+  RowVector<double> done;        ///< 1 where the meta-episode ended (then reset)
+  RowVector<double> done_mdp;    ///< 1 where an MDP episode ended
+  RowVector<double> time_limit;  ///< 1 where the MDP episode was truncated ("bad transition")
+  Matrix<double> tasks;          ///< the task each step was taken in
+  Matrix<double> next_tasks;     ///< the task of the next step (new where done)
+  std::vector<StepInfo> infos;
+};
+
+template <class E>
+class VecEnv {
+  static_assert(check_environment<E>());
+
+ public:
+  struct Options {
+    Index episodes_per_task = 1;             ///< k, the reference's max_rollouts_per_task
+    std::optional<bool> add_done_flag = {};  ///< default: k > 1, as the reference
+    unsigned threads = 1;                    ///< > 1 steps environments on a thread pool
+  };
+
+  /// N copies of `prototype`; environment i draws its tasks from Rng(seed).stream(i).
+  VecEnv(const E& prototype, Index num_envs, std::uint64_t seed, Options options = {})
+      : VecEnv([&](Index) { return prototype; }, num_envs, seed, options) {}
+
+  /// Environment i is make(i) (for environments that differ per rank).
+  VecEnv(const std::function<E(Index)>& make, Index num_envs, std::uint64_t seed, Options options = {})
+      : options_(options), pool_(std::make_unique<ThreadPool>(options.threads)) {
+    detail::require_positive("VecEnv: num_envs", num_envs);
+    detail::require_positive("VecEnv: episodes_per_task", options.episodes_per_task);
+    const bool flag = options.add_done_flag.value_or(options.episodes_per_task > 1);
+    const Rng root(seed);
+    for (Index i = 0; i < num_envs; ++i) {
+      envs_.emplace_back(make(i), options.episodes_per_task, flag);
+      rngs_.push_back(root.stream(static_cast<std::uint64_t>(i)));
+    }
+  }
+
+  [[nodiscard]] Index num_envs() const { return static_cast<Index>(envs_.size()); }
+  [[nodiscard]] Index observation_dim() const { return envs_.front().observation_dim(); }
+  [[nodiscard]] Index task_dim() const { return envs_.front().env().task_dim(); }
+  [[nodiscard]] auto action_space() const { return envs_.front().env().action_space(); }
+  /// Rows of the action matrix `step` takes: the Box dimension, or 1 for Discrete.
+  [[nodiscard]] Index action_dim() const {
+    if constexpr (DiscreteActions<E>) return 1; else return action_space().dim();
+  }
+  [[nodiscard]] Index horizon() const { return envs_.front().horizon(); }
+  [[nodiscard]] Bamdp<E>& env(Index i) { return envs_.at(static_cast<std::size_t>(i)); }
+  [[nodiscard]] const Bamdp<E>& env(Index i) const { return envs_.at(static_cast<std::size_t>(i)); }
+
+  /// New tasks and meta-episodes everywhere; returns the first observations.
+  Matrix<double> reset() {
+    Matrix<double> obs(observation_dim(), num_envs());
+    pool_->parallel_for(num_envs(), [&](Index i) { obs.col(i) = envs_[std::size_t(i)].reset(rngs_[std::size_t(i)]); });
+    return obs;
+  }
+
+  /// The current task of every environment (task_dim x N).
+  [[nodiscard]] Matrix<double> tasks() const {
+    Matrix<double> t(task_dim(), num_envs());
+    for (Index i = 0; i < num_envs(); ++i) t.col(i) = envs_[std::size_t(i)].env().task();
+    return t;
+  }
+
+  /// Steps every environment with its column of `actions` (action_dim x N; for Discrete
+  /// actions a 1 x N matrix of integral values). All actions are checked before any
+  /// environment moves, so a bad batch changes nothing. Box actions outside the bounds are
+  /// clipped by the environment, as the reference does.
+  ///
+  /// Where a meta-episode ended, the environment is reset with a new task and
+  /// `next_observations` holds its first observation. Where only an MDP episode ended, the
+  /// MDP has been reset inside the BAMDP and, as in the reference, the agent acts next from the
+  /// terminal observation (whose done flag marks the episode end).
+  VecStep step(const Matrix<double>& actions) {
+    check_actions(actions);
+    const Index n = num_envs();
+    VecStep out;
+    out.observations.resize(observation_dim(), n);
+    out.rewards.resize(n);
+    out.done.resize(n);
+    out.done_mdp.resize(n);
+    out.time_limit.resize(n);
+    out.tasks.resize(task_dim(), n);
+    out.infos.resize(std::size_t(n));
+    out.next_observations.resize(observation_dim(), n);
+    out.next_tasks.resize(task_dim(), n);
+    pool_->parallel_for(n, [&](Index i) {
+      auto& env = envs_[std::size_t(i)];
+      BamdpStep s = env.step(action_of(actions, i));
+      out.observations.col(i) = s.observation;
+      out.rewards(i) = s.reward;
+      out.done(i) = s.done;
+      out.done_mdp(i) = s.done_mdp;
+      out.time_limit(i) = s.time_limit;
+      out.tasks.col(i) = s.info.task;
+      out.next_observations.col(i) = s.done ? env.reset(rngs_[std::size_t(i)]) : s.observation;
+      out.next_tasks.col(i) = env.env().task();
+      out.infos[std::size_t(i)] = std::move(s.info);
+    });
+    return out;
+  }
+
+ private:
+  void check_actions(const Matrix<double>& actions) const {
+    detail::require_shape("VecEnv::step: actions", actions, action_dim(), num_envs());
+    for (Index i = 0; i < num_envs(); ++i)
+      for (Index r = 0; r < actions.rows(); ++r)
+        detail::require(std::isfinite(actions(r, i)), "VecEnv::step: actions(", r, ", ", i,
+                        ") = ", actions(r, i), " is not finite");
+    if constexpr (DiscreteActions<E>) {
+      const Index count = action_space().n;
+      for (Index i = 0; i < num_envs(); ++i) {
+        const double a = actions(0, i);
+        detail::require(a == std::floor(a) && a >= 0 && a < double(count), "VecEnv::step: action ",
+                        a, " of environment ", i, " is not an integer in [0, ", count, ")");
+      }
+    }
+  }
+
+  static typename E::Action action_of(const Matrix<double>& actions, Index i) {
+    if constexpr (DiscreteActions<E>)
+      return static_cast<Index>(actions(0, i));
+    else
+      return actions.col(i);
+  }
+
+  Options options_;
+  std::vector<Bamdp<E>> envs_;
+  std::vector<Rng> rngs_;
+  std::unique_ptr<ThreadPool> pool_;
+};
+
+}  // namespace hyperx::env
