@@ -16,7 +16,8 @@ int main() {
   const float before = hyperx::nn::mse_loss<float>(y, hyperx::Matrix<float>::Zero(2, 3), &grad);
   mlp.backward(grad, cache, nullptr);
   adam.step(arena.values(), arena.grads());
-  const float after = hyperx::nn::mse_loss<float>(mlp.forward(x), hyperx::Matrix<float>::Zero(2, 3));
+  const float after =
+      hyperx::nn::mse_loss<float>(mlp.forward(x), hyperx::Matrix<float>::Zero(2, 3));
   std::printf("hyperx %s consumer: loss %.6f -> %.6f\n", hyperx::version_string, before, after);
   return after < before ? 0 : 1;
 }

@@ -33,7 +33,8 @@ TEST(Errors, ShapeMismatchesNameTheArgumentAndBothShapes) {
   Rng rng(1);
   nn::ParameterArena<float> arena;
   nn::Linear<float> fc(arena, "fc", 4, 3, rng);
-  expect_error([&] { (void)fc.forward(Mat::Zero(5, 2)); }, {"Linear::forward: input", "4 rows", "5x2"});
+  expect_error([&] { (void)fc.forward(Mat::Zero(5, 2)); },
+               {"Linear::forward: input", "4 rows", "5x2"});
   expect_error([&] { fc.backward(Mat::Zero(4, 2), Mat::Zero(3, 1), nullptr); },
                {"output gradient", "3x2", "3x1"});
   nn::Mlp<float> mlp(arena, "mlp", {4, 2}, nn::Activation::ReLU, rng);
@@ -47,8 +48,11 @@ TEST(Errors, InvalidSizesNameTheField) {
   expect_error([&] { nn::Linear<float>(arena, "fc", 0, 3, rng); }, {"in_features", "got 0"});
   expect_error([&] { nn::Gru<float>(arena, "gru", 3, -1, rng); }, {"hidden_size", "got -1"});
   expect_error([&] { nn::Mlp<float>(arena, "m", {3}, nn::Activation::Tanh, rng); }, {"widths"});
-  expect_error([&] { nn::Mlp<float>(arena, "m", {3, 0, 2}, nn::Activation::Tanh, rng); },
-               {"widths[1]", "got 0"});
+  expect_error(
+      [&] {
+        nn::Mlp<float>(arena, "m", {3, 0, 2}, nn::Activation::Tanh, rng);
+      },
+      {"widths[1]", "got 0"});
   expect_error([&] { nn::DiagGaussian<float>(arena, "pi", 2, -1.0); }, {"init_std", "-1"});
   expect_error([&] { (void)arena.add("w", 0, 2); }, {"\"w\"", "0x2"});
 }

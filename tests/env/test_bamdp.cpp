@@ -31,7 +31,7 @@ TEST(Bamdp, RunsKEpisodesPerTaskAndKeepsTheTask) {
       ++mdp_ends;
       ASSERT_TRUE(s.start_observation.has_value());
       EXPECT_EQ(*s.start_observation, (V{{0, 0, 0}}));  // the MDP restarted at the origin
-      EXPECT_NEAR(s.observation(0), 10.0, 1e-9);       // the terminal observation is kept
+      EXPECT_NEAR(s.observation(0), 10.0, 1e-9);        // the terminal observation is kept
     } else {
       EXPECT_FALSE(s.start_observation.has_value());
     }
@@ -149,7 +149,7 @@ TEST(RewardNormaliser, DividesByTheStdOfTheDiscountedReturnAndClips) {
   norm.eval();
   const double count = stats.count();
   const RowVector<double> big = norm(RowVector<double>{{1e6, 0.0}}, RowVector<double>::Zero(2));
-  EXPECT_EQ(big(0), 3.0);  // clipped
+  EXPECT_EQ(big(0), 3.0);           // clipped
   EXPECT_EQ(stats.count(), count);  // frozen statistics in evaluation
   EXPECT_THROW(norm(RowVector<double>::Zero(3), RowVector<double>::Zero(3)), Error);
 }
@@ -159,7 +159,11 @@ TEST(ThreadPool, RunsEveryIndexOnceAndRethrows) {
   std::vector<int> hits(101, 0);
   pool.parallel_for(101, [&](Index i) { ++hits[std::size_t(i)]; });
   for (int h : hits) EXPECT_EQ(h, 1);
-  EXPECT_THROW(pool.parallel_for(10, [](Index i) { if (i == 7) throw Error("boom"); }), Error);
+  EXPECT_THROW(pool.parallel_for(10,
+                                 [](Index i) {
+                                   if (i == 7) throw Error("boom");
+                                 }),
+               Error);
   pool.parallel_for(4, [&](Index i) { hits[std::size_t(i)] = 0; });  // still usable
   EXPECT_EQ(hits[3], 0);
 }

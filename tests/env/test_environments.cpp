@@ -138,14 +138,14 @@ TEST(MultiStageGridWorld, StartsInTheMiddleRoomCentre) {
 
 TEST(MultiStageGridWorld, WallsBlockAndCorridorsAllowOnlyLeftRight) {
   using C = Grid::Cell;
-  EXPECT_EQ(Grid::transition({0, 1}, Grid::Up), (C{0, 1}));      // top wall
-  EXPECT_EQ(Grid::transition({1, 1}, Grid::Right), (C{1, 1}));   // wall beside the corridor
-  EXPECT_EQ(Grid::transition({1, 0}, Grid::Right), (C{2, 0}));   // into the corridor
-  EXPECT_EQ(Grid::transition({2, 0}, Grid::Up), (C{2, 0}));      // corridor: up blocked
-  EXPECT_EQ(Grid::transition({3, 0}, Grid::Down), (C{3, 0}));    // corridor: down blocked
-  EXPECT_EQ(Grid::transition({4, 0}, Grid::Right), (C{5, 0}));   // into the right room
-  EXPECT_EQ(Grid::transition({5, 1}, Grid::Left), (C{5, 1}));    // wall beside the corridor
-  EXPECT_EQ(Grid::transition({7, 0}, Grid::Right), (C{7, 0}));   // outer wall
+  EXPECT_EQ(Grid::transition({0, 1}, Grid::Up), (C{0, 1}));     // top wall
+  EXPECT_EQ(Grid::transition({1, 1}, Grid::Right), (C{1, 1}));  // wall beside the corridor
+  EXPECT_EQ(Grid::transition({1, 0}, Grid::Right), (C{2, 0}));  // into the corridor
+  EXPECT_EQ(Grid::transition({2, 0}, Grid::Up), (C{2, 0}));     // corridor: up blocked
+  EXPECT_EQ(Grid::transition({3, 0}, Grid::Down), (C{3, 0}));   // corridor: down blocked
+  EXPECT_EQ(Grid::transition({4, 0}, Grid::Right), (C{5, 0}));  // into the right room
+  EXPECT_EQ(Grid::transition({5, 1}, Grid::Left), (C{5, 1}));   // wall beside the corridor
+  EXPECT_EQ(Grid::transition({7, 0}, Grid::Right), (C{7, 0}));  // outer wall
   EXPECT_EQ(Grid::transition({-7, -1}, Grid::Down), (C{-7, -1}));
   EXPECT_EQ(Grid::transition({-2, 0}, Grid::Left), (C{-3, 0}));
   EXPECT_EQ(Grid::transition({0, 0}, Grid::NoOp), (C{0, 0}));
@@ -174,7 +174,8 @@ TEST(MultiStageGridWorld, GoalsPayOnlyInOrder) {
   EXPECT_EQ(env.cell(), (Grid::Cell{-1, -1}));
   // G2 before G1 pays nothing either.
   env.reset();
-  StepResult r = moves(env, {Grid::Right, Grid::Right, Grid::Right, Grid::Right, Grid::Right, Grid::Up});
+  StepResult r =
+      moves(env, {Grid::Right, Grid::Right, Grid::Right, Grid::Right, Grid::Right, Grid::Up});
   EXPECT_EQ(env.cell(), (Grid::Cell{5, 1}));
   EXPECT_DOUBLE_EQ(r.reward, -0.1);
   // Now in order: G1 (1), staying on G1 pays 1 again, then G2 (10), then G3 (100).
@@ -185,8 +186,8 @@ TEST(MultiStageGridWorld, GoalsPayOnlyInOrder) {
   EXPECT_EQ(env.cell(), (Grid::Cell{5, 1}));
   EXPECT_DOUBLE_EQ(r.reward, 10.0);
   EXPECT_FALSE(r.info.success.value());
-  r = moves(env, {Grid::Down, Grid::Left, Grid::Left, Grid::Left, Grid::Left, Grid::Left, Grid::Left,
-                  Grid::Down, Grid::Left});
+  r = moves(env, {Grid::Down, Grid::Left, Grid::Left, Grid::Left, Grid::Left, Grid::Left,
+                  Grid::Left, Grid::Down, Grid::Left});
   EXPECT_EQ(env.cell(), (Grid::Cell{-1, -1}));
   EXPECT_DOUBLE_EQ(r.reward, 100.0);
   EXPECT_TRUE(r.info.success.value());

@@ -53,9 +53,9 @@ struct GruProblem {
   Rng rng{3};
   Arena arena;
   nn::Gru<double> gru{arena, "gru", I, H, rng};
-  Mat x = random_matrix(I, T * B, rng);
+  Mat x = random_matrix(I, T* B, rng);
   Mat h0 = random_matrix(H, B, rng);
-  Mat g = random_matrix(H, T * B, rng);
+  Mat g = random_matrix(H, T* B, rng);
   RowVec masks = RowVec::Ones(T * B);
 
   GruProblem() {

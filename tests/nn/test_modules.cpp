@@ -45,7 +45,8 @@ TEST(ParameterArena, LayerViewsSurviveLaterRegistrationsAndZeroGrad) {
   Arena arena;
   nn::Linear<double> first(arena, "first", 3, 3, rng);
   const Mat w = first.weight();
-  for (int i = 0; i < 20; ++i) nn::Linear<double> more(arena, "more" + std::to_string(i), 8, 8, rng);
+  for (int i = 0; i < 20; ++i)
+    nn::Linear<double> more(arena, "more" + std::to_string(i), 8, 8, rng);
   EXPECT_EQ(Mat(first.weight()), w);  // storage moved, the layer still sees its weights
   arena.grads().setOnes();
   arena.zero_grad();

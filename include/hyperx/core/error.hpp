@@ -59,8 +59,8 @@ void require_finite(const char* what, const Eigen::DenseBase<Derived>& m) {
   for (Eigen::Index c = 0; c < m.cols(); ++c)
     for (Eigen::Index r = 0; r < m.rows(); ++r)
       if (!std::isfinite(static_cast<double>(m(r, c))))
-        throw Error(concat(what, ": expected finite values, got ", m(r, c), " at (", r, ", ", c,
-                           ")"));
+        throw Error(
+            concat(what, ": expected finite values, got ", m(r, c), " at (", r, ", ", c, ")"));
 }
 
 }  // namespace detail

@@ -13,9 +13,9 @@ namespace hyperx::env {
 struct BamdpStep {
   Vector<double> observation;  ///< what the step produced (with the done flag, if appended)
   double reward = 0;
-  bool done = false;           ///< the meta-episode ended (after the k-th MDP episode)
-  bool done_mdp = false;       ///< an MDP episode ended (the MDP was reset if !done)
-  bool time_limit = false;     ///< the MDP episode was truncated by its time limit ("bad transition")
+  bool done = false;        ///< the meta-episode ended (after the k-th MDP episode)
+  bool done_mdp = false;    ///< an MDP episode ended (the MDP was reset if !done)
+  bool time_limit = false;  ///< the MDP episode was truncated by its time limit ("bad transition")
   StepInfo info;
   /// When an MDP episode ended inside the meta-episode: the first observation of the next one.
   std::optional<Vector<double>> start_observation;

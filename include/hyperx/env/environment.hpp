@@ -78,26 +78,53 @@ concept DiscreteActions = Environment<E> && std::same_as<typename E::Action, Ind
 /// Fails with one readable sentence per missing piece instead of a wall of template errors.
 template <class E>
 constexpr bool check_environment() {
-  static_assert(requires { typename E::Action; },
-                "hyperx::Environment: the type needs a nested `Action` type (Vector<double> for "
-                "Box actions, Index for Discrete ones)");
-  static_assert(requires(const E ce) { { ce.observation_space() } -> std::convertible_to<Box>; },
-                "hyperx::Environment: needs `Box observation_space() const`");
-  static_assert(requires(const E ce) { { ce.action_space() } -> ActionSpace; },
-                "hyperx::Environment: needs `action_space() const` returning Box or Discrete");
-  static_assert(requires(const E ce) { { ce.max_episode_steps() } -> std::convertible_to<Index>; },
-                "hyperx::Environment: needs `Index max_episode_steps() const` (the horizon H)");
-  static_assert(requires(E e, Rng& rng) { { e.sample_task(rng) } -> std::convertible_to<Vector<double>>; },
-                "hyperx::Environment: needs `Vector<double> sample_task(Rng&)`");
-  static_assert(requires(E e, const E ce, const Vector<double>& t) { e.set_task(t); ce.task(); ce.task_dim(); },
-                "hyperx::Environment: needs `set_task(const Vector<double>&)`, `task() const` and "
-                "`task_dim() const`");
-  static_assert(requires(E e) { { e.reset() } -> std::convertible_to<Vector<double>>; },
-                "hyperx::Environment: needs `Vector<double> reset()` returning the first observation");
-  static_assert(requires(E e, const typename E::Action& a) { { e.step(a) } -> std::same_as<StepResult>; },
-                "hyperx::Environment: needs `StepResult step(const Action&)`");
-  static_assert(requires { { E::truncates_at_horizon } -> std::convertible_to<bool>; },
-                "hyperx::Environment: needs `static constexpr bool truncates_at_horizon`");
+  static_assert(
+      requires { typename E::Action; },
+      "hyperx::Environment: the type needs a nested `Action` type (Vector<double> for "
+      "Box actions, Index for Discrete ones)");
+  static_assert(
+      requires(const E ce) {
+        { ce.observation_space() } -> std::convertible_to<Box>;
+      },
+      "hyperx::Environment: needs `Box observation_space() const`");
+  static_assert(
+      requires(const E ce) {
+        { ce.action_space() } -> ActionSpace;
+      },
+      "hyperx::Environment: needs `action_space() const` returning Box or Discrete");
+  static_assert(
+      requires(const E ce) {
+        { ce.max_episode_steps() } -> std::convertible_to<Index>;
+      },
+      "hyperx::Environment: needs `Index max_episode_steps() const` (the horizon H)");
+  static_assert(
+      requires(E e, Rng & rng) {
+        { e.sample_task(rng) } -> std::convertible_to<Vector<double>>;
+      },
+      "hyperx::Environment: needs `Vector<double> sample_task(Rng&)`");
+  static_assert(
+      requires(E e, const E ce, const Vector<double>& t) {
+        e.set_task(t);
+        ce.task();
+        ce.task_dim();
+      },
+      "hyperx::Environment: needs `set_task(const Vector<double>&)`, `task() const` and "
+      "`task_dim() const`");
+  static_assert(
+      requires(E e) {
+        { e.reset() } -> std::convertible_to<Vector<double>>;
+      },
+      "hyperx::Environment: needs `Vector<double> reset()` returning the first observation");
+  static_assert(
+      requires(E e, const typename E::Action& a) {
+        { e.step(a) } -> std::same_as<StepResult>;
+      },
+      "hyperx::Environment: needs `StepResult step(const Action&)`");
+  static_assert(
+      requires {
+        { E::truncates_at_horizon } -> std::convertible_to<bool>;
+      },
+      "hyperx::Environment: needs `static constexpr bool truncates_at_horizon`");
   return true;
 }
 

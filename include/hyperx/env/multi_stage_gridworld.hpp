@@ -26,7 +26,7 @@ class MultiStageGridWorld {
     Index max_episode_steps = 50;
   };
 
-  static constexpr int room_size = 3;      ///< cells per side of a room
+  static constexpr int room_size = 3;  ///< cells per side of a room
   static constexpr int corridor_len = 3;
   static constexpr int half = (room_size - 1) / 2;  ///< 1: a room spans centre +- 1
   /// x of the side rooms' centres: +-(corridor + 2 * half + 1) = +-6.
@@ -35,7 +35,8 @@ class MultiStageGridWorld {
 
   using Cell = std::array<int, 2>;
   /// Corner slots, in the reference's order.
-  static constexpr std::array<Cell, 4> middle_corners{{{-half, half}, {-half, -half}, {half, half}, {half, -half}}};
+  static constexpr std::array<Cell, 4> middle_corners{
+      {{-half, half}, {-half, -half}, {half, half}, {half, -half}}};
   static constexpr std::array<Cell, 4> left_corners{{{-side_centre - half, half},
                                                      {-side_centre - half, -half},
                                                      {-side_centre + half, half},
@@ -78,16 +79,18 @@ class MultiStageGridWorld {
   /// (G1, G2, G3) as the task vector (g1x, g1y, g2x, g2y, g3x, g3y).
   static Vector<double> task_from_slots(Index g1, Index g2, Index g3) {
     detail::require(g1 >= 0 && g1 < 4 && g2 >= 0 && g2 < 4 && g3 >= 0 && g3 < 4,
-                    "MultiStageGridWorld::task_from_slots: slots must be in [0, 4), got (", g1, ", ",
-                    g2, ", ", g3, ")");
+                    "MultiStageGridWorld::task_from_slots: slots must be in [0, 4), got (", g1,
+                    ", ", g2, ", ", g3, ")");
     const Cell& a = middle_corners[std::size_t(g1)];
     const Cell& b = (a[0] < 0 ? left_corners : right_corners)[std::size_t(g2)];
     const Cell& c = middle_corners[std::size_t(g3)];
-    return Vector<double>{{double(a[0]), double(a[1]), double(b[0]), double(b[1]), double(c[0]), double(c[1])}};
+    return Vector<double>{
+        {double(a[0]), double(a[1]), double(b[0]), double(b[1]), double(c[0]), double(c[1])}};
   }
 
   void set_task(const Vector<double>& task) {
-    detail::require(task.size() == 6, "MultiStageGridWorld::set_task: expected 6 numbers (G1, G2, G3), got ",
+    detail::require(task.size() == 6,
+                    "MultiStageGridWorld::set_task: expected 6 numbers (G1, G2, G3), got ",
                     task.size());
     const Index g1 = slot_of(middle_corners, task(0), task(1));
     detail::require(g1 >= 0, "MultiStageGridWorld::set_task: G1 = (", task(0), ", ", task(1),
@@ -130,7 +133,8 @@ class MultiStageGridWorld {
       reward = 100.0;
     }
     ++steps_;
-    return {observation(), reward, steps_ >= options_.max_episode_steps, {task_, reached_[2], {}, {}}};
+    return {
+        observation(), reward, steps_ >= options_.max_episode_steps, {task_, reached_[2], {}, {}}};
   }
 
   /// The cell reached from `cell` by `action` (the reference's state transition).

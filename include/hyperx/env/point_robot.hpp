@@ -33,7 +33,8 @@ class PointRobot {
   }
 
   [[nodiscard]] Box observation_space() const {
-    return Box::cube(2, -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
+    return Box::cube(2, -std::numeric_limits<double>::infinity(),
+                     std::numeric_limits<double>::infinity());
   }
   [[nodiscard]] Box action_space() const { return Box::cube(2, -1.0, 1.0); }
   [[nodiscard]] Index max_episode_steps() const { return options_.max_episode_steps; }
@@ -62,14 +63,17 @@ class PointRobot {
   /// position += 0.1 * clip(action, -1, 1) (no walls). Reports both rewards in the info;
   /// returns the dense one. Success: within goal_radius of the goal.
   StepResult step(const Action& action) {
-    detail::require(action.size() == 2, "PointRobot::step: expected a 2-d action, got ", action.size());
+    detail::require(action.size() == 2, "PointRobot::step: expected a 2-d action, got ",
+                    action.size());
     detail::require(action.allFinite(), "PointRobot::step: the action is not finite (",
                     action.transpose(), ")");
     position_ += step_size * action_space().clip(action);
     const double dense = -(position_ - goal_).norm();
     const double sparse = sparse_reward(dense);
     ++steps_;
-    return {position_, dense, steps_ >= options_.max_episode_steps,
+    return {position_,
+            dense,
+            steps_ >= options_.max_episode_steps,
             {goal_, dense >= -options_.goal_radius, dense, sparse}};
   }
 

@@ -21,11 +21,13 @@ class RewardNormaliser {
     double epsilon = 1e-8;
   };
 
-  RewardNormaliser(Index num_envs, Options options) : options_(options), ret_(Vector<double>::Zero(num_envs)), rms_(1) {
+  RewardNormaliser(Index num_envs, Options options)
+      : options_(options), ret_(Vector<double>::Zero(num_envs)), rms_(1) {
     detail::require_positive("RewardNormaliser: num_envs", num_envs);
     detail::require(options.gamma >= 0 && options.gamma <= 1,
                     "RewardNormaliser: gamma must be in [0, 1], got ", options.gamma);
-    detail::require(options.clip > 0, "RewardNormaliser: clip must be positive, got ", options.clip);
+    detail::require(options.clip > 0, "RewardNormaliser: clip must be positive, got ",
+                    options.clip);
     detail::require(options.epsilon > 0, "RewardNormaliser: epsilon must be positive, got ",
                     options.epsilon);
   }
@@ -38,7 +40,8 @@ class RewardNormaliser {
     ret_ = ret_ * options_.gamma + rewards.transpose();
     if (training_) rms_.update(ret_.transpose());
     const double scale = 1.0 / std::sqrt(rms_.var()(0) + options_.epsilon);
-    const RowVector<double> out = (rewards * scale).cwiseMax(-options_.clip).cwiseMin(options_.clip);
+    const RowVector<double> out =
+        (rewards * scale).cwiseMax(-options_.clip).cwiseMin(options_.clip);
     for (Index i = 0; i < ret_.size(); ++i)
       if (done(i) != 0) ret_(i) = 0;
     return out;

@@ -25,7 +25,8 @@ struct Box {
   }
   [[nodiscard]] Index dim() const { return low.size(); }
   [[nodiscard]] bool contains(const Vector<double>& x) const {
-    return x.size() == dim() && (x.array() >= low.array()).all() && (x.array() <= high.array()).all();
+    return x.size() == dim() && (x.array() >= low.array()).all() &&
+           (x.array() <= high.array()).all();
   }
   /// x clipped into the box, entry by entry (what the reference does with every Box action).
   [[nodiscard]] Vector<double> clip(const Vector<double>& x) const {

@@ -21,7 +21,7 @@ class TreasureMountain {
 
   struct Options {
     Index max_episode_steps = 100;
-    double mountain_height = 1.0;    ///< slope of the mountain penalty
+    double mountain_height = 1.0;  ///< slope of the mountain penalty
     double treasure_reward = 10.0;
     double timestep_penalty = -5.0;
   };
@@ -41,7 +41,8 @@ class TreasureMountain {
   }
 
   [[nodiscard]] Box observation_space() const {
-    return Box::cube(4, -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
+    return Box::cube(4, -std::numeric_limits<double>::infinity(),
+                     std::numeric_limits<double>::infinity());
   }
   [[nodiscard]] Box action_space() const { return Box::cube(2, -1.0, 1.0); }
   [[nodiscard]] Index max_episode_steps() const { return options_.max_episode_steps; }
@@ -55,8 +56,9 @@ class TreasureMountain {
   }
   void set_task(const Vector<double>& task) {
     detail::require(task.size() == 2 && task.allFinite(),
-                            "TreasureMountain::set_task: expected 2 finite numbers (the treasure "
-                            "position), got ", task.size(), " values");
+                    "TreasureMountain::set_task: expected 2 finite numbers (the treasure "
+                    "position), got ",
+                    task.size(), " values");
     treasure_ = task;
   }
   [[nodiscard]] Vector<double> task() const { return treasure_; }
@@ -73,10 +75,11 @@ class TreasureMountain {
   /// (-5.5 + d by default); else at the treasure (within 0.1) +10; else penalty * max(1, d).
   StepResult step(const Action& action) {
     detail::require(action.size() == 2, "TreasureMountain::step: expected a 2-d action, got ",
-                            action.size());
+                    action.size());
     detail::require(action.allFinite(), "TreasureMountain::step: the action is not finite (",
-                            action.transpose(), ")");
-    position_ = (position_ + step_size * action_space().clip(action)).cwiseMax(-arena).cwiseMin(arena);
+                    action.transpose(), ")");
+    position_ =
+        (position_ + step_size * action_space().clip(action)).cwiseMax(-arena).cwiseMin(arena);
     const double d = position_.norm();
     const double to_treasure = (treasure_ - position_).norm();
     double reward;
@@ -90,7 +93,8 @@ class TreasureMountain {
       reward = options_.timestep_penalty * std::max(1.0, d);
     }
     ++steps_;
-    return {observation(), reward, steps_ >= options_.max_episode_steps, {treasure_, found, {}, {}}};
+    return {
+        observation(), reward, steps_ >= options_.max_episode_steps, {treasure_, found, {}, {}}};
   }
 
   [[nodiscard]] const Vector<double>& position() const { return position_; }

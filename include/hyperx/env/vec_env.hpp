@@ -43,7 +43,8 @@ class VecEnv {
       : VecEnv([&](Index) { return prototype; }, num_envs, seed, options) {}
 
   /// Environment i is make(i) (for environments that differ per rank).
-  VecEnv(const std::function<E(Index)>& make, Index num_envs, std::uint64_t seed, Options options = {})
+  VecEnv(const std::function<E(Index)>& make, Index num_envs, std::uint64_t seed,
+         Options options = {})
       : options_(options), pool_(std::make_unique<ThreadPool>(options.threads)) {
     detail::require_positive("VecEnv: num_envs", num_envs);
     detail::require_positive("VecEnv: episodes_per_task", options.episodes_per_task);
@@ -61,7 +62,10 @@ class VecEnv {
   [[nodiscard]] auto action_space() const { return envs_.front().env().action_space(); }
   /// Rows of the action matrix `step` takes: the Box dimension, or 1 for Discrete.
   [[nodiscard]] Index action_dim() const {
-    if constexpr (DiscreteActions<E>) return 1; else return action_space().dim();
+    if constexpr (DiscreteActions<E>)
+      return 1;
+    else
+      return action_space().dim();
   }
   [[nodiscard]] Index horizon() const { return envs_.front().horizon(); }
   [[nodiscard]] Bamdp<E>& env(Index i) { return envs_.at(static_cast<std::size_t>(i)); }
@@ -70,7 +74,9 @@ class VecEnv {
   /// New tasks and meta-episodes everywhere; returns the first observations.
   Matrix<double> reset() {
     Matrix<double> obs(observation_dim(), num_envs());
-    pool_->parallel_for(num_envs(), [&](Index i) { obs.col(i) = envs_[std::size_t(i)].reset(rngs_[std::size_t(i)]); });
+    pool_->parallel_for(num_envs(), [&](Index i) {
+      obs.col(i) = envs_[std::size_t(i)].reset(rngs_[std::size_t(i)]);
+    });
     return obs;
   }
 

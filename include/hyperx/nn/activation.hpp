@@ -16,8 +16,8 @@ inline Activation activation_from_string(const std::string& name) {
   if (name == "relu") return Activation::ReLU;
   if (name == "tanh") return Activation::Tanh;
   if (name == "elu") return Activation::ELU;
-  throw Error(detail::concat("activation: expected one of identity, relu, tanh, elu; got \"", name,
-                             "\""));
+  throw Error(
+      detail::concat("activation: expected one of identity, relu, tanh, elu; got \"", name, "\""));
 }
 
 inline const char* to_string(Activation a) {

@@ -61,16 +61,17 @@ struct Categorical {
   /// The most likely category per column (the first on ties).
   [[nodiscard]] static std::vector<Index> mode(const MatrixRef<Scalar>& logits) {
     std::vector<Index> out(static_cast<std::size_t>(logits.cols()));
-    for (Index b = 0; b < logits.cols(); ++b) logits.col(b).maxCoeff(&out[static_cast<std::size_t>(b)]);
+    for (Index b = 0; b < logits.cols(); ++b)
+      logits.col(b).maxCoeff(&out[static_cast<std::size_t>(b)]);
     return out;
   }
 
   /// Gradient with respect to the logits of  sum_b dlogp_b log p(a_b) + dentropy_b H_b:
   ///   d log p(a) / d l_j = [j = a] - p_j,    d H / d l_j = -p_j (log p_j + H).
-  [[nodiscard]] static Matrix<Scalar> backward(const MatrixRef<Scalar>& logits,
-                                               std::span<const Index> actions,
-                                               const Eigen::Ref<const RowVector<Scalar>>& dlogp,
-                                               const Eigen::Ref<const RowVector<Scalar>>& dentropy) {
+  [[nodiscard]] static Matrix<Scalar> backward(
+      const MatrixRef<Scalar>& logits, std::span<const Index> actions,
+      const Eigen::Ref<const RowVector<Scalar>>& dlogp,
+      const Eigen::Ref<const RowVector<Scalar>>& dentropy) {
     check_actions(logits, actions);
     detail::require_shape("Categorical::backward: dlogp", dlogp, 1, logits.cols());
     detail::require_shape("Categorical::backward: dentropy", dentropy, 1, logits.cols());

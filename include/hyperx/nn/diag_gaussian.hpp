@@ -40,14 +40,16 @@ class DiagGaussian {
     return carena().value(log_std_).col(0).array().exp().max(min_std_).matrix();
   }
 
-  /// log pi(a | s) per column: sum_i [ -((a_i - mu_i) / sigma_i)^2 / 2 - log sigma_i - log(2 pi) / 2 ].
+  /// log pi(a | s) per column: sum_i [ -((a_i - mu_i) / sigma_i)^2 / 2 - log sigma_i - log(2 pi) /
+  /// 2 ].
   [[nodiscard]] RowVector<Scalar> log_prob(const MatrixRef<Scalar>& mean,
                                            const MatrixRef<Scalar>& actions) const {
     check(mean, "log_prob: mean");
     detail::require_shape("DiagGaussian::log_prob: actions", actions, mean.rows(), mean.cols());
     const Vector<Scalar> sigma = stddev();
     const Array inv = sigma.array().inverse();
-    const Scalar log_norm = sigma.array().log().sum() + Scalar(0.5) * log2pi() * Scalar(action_dim());
+    const Scalar log_norm =
+        sigma.array().log().sum() + Scalar(0.5) * log2pi() * Scalar(action_dim());
     const Matrix<Scalar> u = ((actions - mean).array().colwise() * inv).matrix();
     return (Scalar(-0.5) * u.array().square().colwise().sum()).matrix().array() - log_norm;
   }

@@ -9,7 +9,8 @@
 namespace hyperx::nn {
 
 /// Per-column KL(q || p) for q = N(mu_q, exp(logvar_q)), p = N(mu_p, exp(logvar_p)):
-///   KL = 1/2 sum_d [ logvar_p - logvar_q + (exp(logvar_q) + (mu_q - mu_p)^2) / exp(logvar_p) - 1 ].
+///   KL = 1/2 sum_d [ logvar_p - logvar_q + (exp(logvar_q) + (mu_q - mu_p)^2) / exp(logvar_p) - 1
+///   ].
 template <class Scalar>
 RowVector<Scalar> gaussian_kl(const MatrixRef<Scalar>& mu_q, const MatrixRef<Scalar>& logvar_q,
                               const MatrixRef<Scalar>& mu_p, const MatrixRef<Scalar>& logvar_p) {
@@ -73,7 +74,8 @@ void gaussian_sample_backward(const MatrixRef<Scalar>& logvar, const MatrixRef<S
   detail::require_shape("gaussian_sample_backward: dz", dz, logvar.rows(), logvar.cols());
   if (dmu) *dmu = dz;
   if (dlogvar)
-    *dlogvar = (Scalar(0.5) * dz.array() * eps.array() * (Scalar(0.5) * logvar.array()).exp()).matrix();
+    *dlogvar =
+        (Scalar(0.5) * dz.array() * eps.array() * (Scalar(0.5) * logvar.array()).exp()).matrix();
 }
 
 }  // namespace hyperx::nn

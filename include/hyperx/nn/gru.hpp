@@ -23,13 +23,13 @@ template <class Scalar>
 struct GruCache {
   Index steps = 0;
   Index batch = 0;
-  Matrix<Scalar> x;       ///< I x TB, the input sequence
+  Matrix<Scalar> x;         ///< I x TB, the input sequence
   RowVector<Scalar> masks;  ///< 1 x TB reset masks, or empty
-  Matrix<Scalar> h_prev;  ///< H x TB, the state each step started from (after its reset mask)
-  Matrix<Scalar> r, z, n; ///< H x TB, gate values
-  Matrix<Scalar> hn;      ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
-  Matrix<Scalar> dgi;     ///< 3H x TB scratch: gradient of the input-side pre-activations
-  Matrix<Scalar> dgh;     ///< 3H x TB scratch: gradient of the hidden-side pre-activations
+  Matrix<Scalar> h_prev;    ///< H x TB, the state each step started from (after its reset mask)
+  Matrix<Scalar> r, z, n;   ///< H x TB, gate values
+  Matrix<Scalar> hn;        ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
+  Matrix<Scalar> dgi;       ///< 3H x TB scratch: gradient of the input-side pre-activations
+  Matrix<Scalar> dgh;       ///< 3H x TB scratch: gradient of the hidden-side pre-activations
 };
 
 template <class Scalar>
@@ -40,8 +40,8 @@ class Gru {
 
   /// Registers weight_ih (3H x I), weight_hh (3H x H), bias_ih, bias_hh (3H) under `name`,
   /// initialised as torch.nn.GRU: every entry U(-1/sqrt(H), 1/sqrt(H)).
-  Gru(ParameterArena<Scalar>& arena, const std::string& name, Index input_size,
-      Index hidden_size, Rng& rng)
+  Gru(ParameterArena<Scalar>& arena, const std::string& name, Index input_size, Index hidden_size,
+      Rng& rng)
       : arena_(&arena) {
     detail::require_positive("Gru: input_size", input_size);
     detail::require_positive("Gru: hidden_size", hidden_size);
@@ -51,7 +51,8 @@ class Gru {
     b_ih_ = arena.add("bias_ih", 3 * hidden_size, 1);
     b_hh_ = arena.add("bias_hh", 3 * hidden_size, 1);
     const double bound = 1.0 / std::sqrt(static_cast<double>(hidden_size));
-    for (const Param* p : {&w_ih_, &w_hh_, &b_ih_, &b_hh_}) init::uniform(arena.value(*p), bound, rng);
+    for (const Param* p : {&w_ih_, &w_hh_, &b_ih_, &b_hh_})
+      init::uniform(arena.value(*p), bound, rng);
   }
 
   [[nodiscard]] Index input_size() const { return w_ih_.cols; }
@@ -73,8 +74,8 @@ class Gru {
   /// Writes h_1..h_T to `hs` (H x TB) and fills `cache` for `backward`. The input projection
   /// W_ih x + b_ih of all steps is computed up front as one GEMM; each step then needs only
   /// the 3H x H by H x B product with W_hh.
-  void forward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& h0,
-               const MaskRef& masks, Matrix<Scalar>& hs, GruCache<Scalar>& cache) const {
+  void forward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& h0, const MaskRef& masks,
+               Matrix<Scalar>& hs, GruCache<Scalar>& cache) const {
     const Index H = hidden_size(), B = h0.cols();
     check_sequence("Gru::forward", x, h0, masks);
     const Index T = x.cols() / B;
@@ -196,7 +197,8 @@ class Gru {
   /// The gate equations for one step from the two projections gi = W_ih x + b_ih and
   /// gh = W_hh h + b_hh; writes the gates (for backward) and the new state.
   template <class Gi, class Gh, class Hp, class R, class Z, class N, class Hn, class Out>
-  void cell(const Gi& gi, const Gh& gh, const Hp& hp, R&& r, Z&& z, N&& n, Hn&& hn, Out&& out) const {
+  void cell(const Gi& gi, const Gh& gh, const Hp& hp, R&& r, Z&& z, N&& n, Hn&& hn,
+            Out&& out) const {
     const Index H = hidden_size(), B = hp.cols();
     r = (gi.topRows(H) + gh.topRows(H)).unaryExpr(&Gru::sigmoid);
     z = (gi.middleRows(H, H) + gh.middleRows(H, H)).unaryExpr(&Gru::sigmoid);

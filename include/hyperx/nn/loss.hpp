@@ -8,7 +8,8 @@
 
 namespace hyperx::nn {
 
-/// L = mean((pred - target)^2); when `grad` is not null it receives dL/dpred = 2 (pred - target) / N.
+/// L = mean((pred - target)^2); when `grad` is not null it receives dL/dpred = 2 (pred - target) /
+/// N.
 template <class Scalar>
 Scalar mse_loss(const MatrixRef<Scalar>& pred, const MatrixRef<Scalar>& target,
                 Matrix<Scalar>* grad = nullptr) {

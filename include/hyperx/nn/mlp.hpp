@@ -30,8 +30,8 @@ class Mlp {
                     "\"): widths must hold at least the input and output sizes, got ",
                     widths.size(), " entries");
     for (std::size_t i = 0; i < widths.size(); ++i)
-      detail::require(widths[i] > 0, "Mlp(\"", name, "\"): widths[", i,
-                      "] must be positive, got ", widths[i]);
+      detail::require(widths[i] > 0, "Mlp(\"", name, "\"): widths[", i, "] must be positive, got ",
+                      widths[i]);
     typename ParameterArena<Scalar>::GroupScope scope(arena, name);
     layers_.reserve(widths.size() - 1);
     for (std::size_t l = 0; l + 1 < widths.size(); ++l)
