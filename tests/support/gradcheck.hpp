@@ -53,10 +53,10 @@ inline constexpr double kGradTolerance = 1e-6;
 /// Checks the accumulated gradient of every tensor in `arena` against central differences
 /// of `loss`, naming the tensor on failure. The caller has run backward once after zero_grad.
 inline void expect_arena_gradients(nn::ParameterArena<double>& arena,
-                                   const std::function<double()>& loss) {
+                                   const std::function<double()>& loss, double h = 1e-6) {
   for (const auto& entry : arena.entries()) {
     auto value = arena.value(entry.param);
-    const Mat numeric = numeric_gradient(value, loss);
+    const Mat numeric = numeric_gradient(value, loss, h);
     EXPECT_LT(relative_error(arena.grad(entry.param), numeric), kGradTolerance)
         << "parameter " << entry.name;
   }

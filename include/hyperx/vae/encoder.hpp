@@ -1,0 +1,206 @@
+// The VariBAD encoder q(m | tau_:t): embeddings -> (layers) -> GRU -> (layers) -> mean and
+// log-variance of the belief over the task. The prior (t = 0) is the heads on a zero state.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "hyperx/nn/gru.hpp"
+#include "hyperx/nn/mlp.hpp"
+#include "hyperx/vae/config.hpp"
+#include "hyperx/vae/feature_extractor.hpp"
+
+namespace hyperx::vae {
+
+/// A belief b = (mean, logvar) of the Gaussian posterior, one column per environment/step.
+template <class Scalar>
+struct Belief {
+  Matrix<Scalar> mean;    ///< latent_dim x n
+  Matrix<Scalar> logvar;  ///< latent_dim x n
+};
+
+/// What a sequence encoding keeps for its backward pass (caller-owned).
+template <class Scalar>
+struct EncoderCache {
+  Index steps = 0, batch = 0;
+  Matrix<Scalar> actions, states, rewards;  ///< inputs (actions after the optional tanh)
+  Matrix<Scalar> ea, es, er;                ///< embeddings
+  Matrix<Scalar> x;                         ///< concatenated embeddings (the GRU input, if no layers before)
+  nn::MlpCache<Scalar> before;
+  Matrix<Scalar> gru_in;                    ///< GRU input
+  nn::GruCache<Scalar> gru;
+  Matrix<Scalar> h;                         ///< H x (T+1)B: zero state for the prior, then h_1..h_T
+  nn::MlpCache<Scalar> after;
+  Matrix<Scalar> head_in;                   ///< heads' input ((T+1)B columns)
+};
+
+template <class Scalar>
+class RnnEncoder {
+ public:
+  RnnEncoder(nn::ParameterArena<Scalar>& arena, const VaeConfig& c, Rng& rng)
+      : state_dim_(c.state_dim),
+        action_dim_(c.action_dim),
+        squash_(c.squash_actions),
+        tbptt_(c.tbptt_stepsize.value_or(0)),
+        scope_(std::make_unique<typename nn::ParameterArena<Scalar>::GroupScope>(arena, "encoder")),
+        embed_action_(arena, "action_embed", c.action_dim, c.action_embedding_size, rng),
+        embed_state_(arena, "state_embed", c.state_dim, c.state_embedding_size, rng),
+        embed_reward_(arena, "reward_embed", 1, c.reward_embedding_size, rng),
+        before_(make_stack(arena, "before_gru", input_width(c), c.encoder_layers_before_gru, rng)),
+        gru_(arena, "gru", c.encoder_layers_before_gru.empty() ? input_width(c) : c.encoder_layers_before_gru.back(),
+             c.encoder_gru_hidden_size, rng),
+        after_(make_stack(arena, "after_gru", c.encoder_gru_hidden_size, c.encoder_layers_after_gru, rng)),
+        mu_(arena, "mu", head_width(c), c.latent_dim, rng),
+        logvar_(arena, "logvar", head_width(c), c.latent_dim, rng) {
+    scope_.reset();  // every encoder tensor was registered inside the "encoder" group
+    // The reference: orthogonal GRU weights, zero GRU biases.
+    nn::init::orthogonal(gru_.weight_ih(), 1.0, rng);
+    nn::init::orthogonal(gru_.weight_hh(), 1.0, rng);
+    nn::init::constant(gru_.bias_ih(), 0.0);
+    nn::init::constant(gru_.bias_hh(), 0.0);
+  }
+
+  [[nodiscard]] Index latent_dim() const { return mu_.out_features(); }
+  [[nodiscard]] Index hidden_size() const { return gru_.hidden_size(); }
+  [[nodiscard]] nn::Gru<Scalar>& gru() { return gru_; }
+
+  /// The prior b_0 for n environments (the heads applied to a zero hidden state).
+  [[nodiscard]] Belief<Scalar> prior(Index n) const {
+    Belief<Scalar> b;
+    heads(Matrix<Scalar>::Zero(hidden_size(), n), b);
+    return b;
+  }
+
+  /// One step for acting: b_t from (a_{t-1}, s_t, r_t) and the hidden state (H x n, updated).
+  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states, const MatrixRef<Scalar>& rewards,
+            Matrix<Scalar>& hidden, Belief<Scalar>& out) const {
+    EncoderCache<Scalar> c;
+    embed(actions, states, rewards, c);
+    gru_.step(c.gru_in, hidden);
+    heads(hidden, out);
+  }
+
+  /// Zeroes the hidden state of the environments whose task changed (done(i) != 0).
+  static void reset_where(Matrix<Scalar>& hidden, const Eigen::Ref<const RowVector<double>>& done) {
+    detail::require(done.size() == hidden.cols(), "RnnEncoder::reset_where: expected ", hidden.cols(),
+                    " done flags, got ", done.size());
+    for (Index i = 0; i < hidden.cols(); ++i)
+      if (done(i) != 0) hidden.col(i).setZero();
+  }
+
+  /// Encodes B whole trajectories (time-major, T steps each; step t holds (a_t, s_{t+1},
+  /// r_{t+1})) from the prior: `out` gets the beliefs b_0..b_T, (T+1)B columns, b_0 the prior;
+  /// `c.h` holds the hidden states of the same columns.
+  void encode(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+              const MatrixRef<Scalar>& rewards, Index B, EncoderCache<Scalar>& c, Belief<Scalar>& out) const {
+    detail::require(B > 0 && rewards.cols() % B == 0 && rewards.cols() > 0,
+                    "RnnEncoder::encode: expected T * ", B, " > 0 columns, got ", rewards.cols());
+    const Index T = rewards.cols() / B;
+    c.steps = T;
+    c.batch = B;
+    embed(actions, states, rewards, c);
+    c.h.resize(hidden_size(), (T + 1) * B);
+    c.h.leftCols(B).setZero();
+    Matrix<Scalar> hs;
+    gru_.forward(c.gru_in, Matrix<Scalar>::Zero(hidden_size(), B), hs, c.gru);
+    c.h.rightCols(T * B) = hs;
+    heads(c.h, out, &c);
+  }
+
+  /// Backward from dL/dmean and dL/dlogvar at every column of the last `encode` (zeros where a
+  /// step has no loss); accumulates every encoder parameter's gradient.
+  void backward(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar, EncoderCache<Scalar>& c) {
+    const Index T = c.steps, B = c.batch;
+    detail::require(T > 0, "RnnEncoder::backward: no encoding to differentiate (run encode first)");
+    detail::require_shape("RnnEncoder::backward: dmean", dmean, latent_dim(), (T + 1) * B);
+    detail::require_shape("RnnEncoder::backward: dlogvar", dlogvar, latent_dim(), (T + 1) * B);
+    Matrix<Scalar> dhead, dtmp;
+    mu_.backward(c.head_in, dmean, &dhead);
+    logvar_.backward(c.head_in, dlogvar, &dtmp);
+    dhead += dtmp;
+    Matrix<Scalar> dh;
+    if (after_) {
+      after_->backward(dhead, c.after, &dh);
+    } else {
+      dh.swap(dhead);
+    }
+    // The prior's columns start from a constant zero state: nothing flows further from them.
+    Matrix<Scalar> dx;
+    gru_.backward(dh.rightCols(T * B), c.gru, &dx, nullptr, tbptt_);
+    Matrix<Scalar> demb;
+    if (before_) {
+      before_->backward(dx, c.before, &demb);
+    } else {
+      demb.swap(dx);
+    }
+    const Index na = c.ea.rows(), ns = c.es.rows(), nr = c.er.rows();
+    Matrix<Scalar> da = demb.topRows(na), ds = demb.middleRows(na, ns), dr = demb.bottomRows(nr);
+    embed_action_.backward(c.actions, c.ea, da);
+    embed_state_.backward(c.states, c.es, ds);
+    embed_reward_.backward(c.rewards, c.er, dr);
+  }
+
+ private:
+  static Index input_width(const VaeConfig& c) {
+    return c.action_embedding_size + c.state_embedding_size + c.reward_embedding_size;
+  }
+  static Index head_width(const VaeConfig& c) {
+    return c.encoder_layers_after_gru.empty() ? c.encoder_gru_hidden_size : c.encoder_layers_after_gru.back();
+  }
+  /// Linear + ReLU layers of the given widths, or none.
+  static std::optional<nn::Mlp<Scalar>> make_stack(nn::ParameterArena<Scalar>& arena, const std::string& name,
+                                                   Index in, const std::vector<Index>& widths, Rng& rng) {
+    if (widths.empty()) return std::nullopt;
+    std::vector<Index> all{in};
+    all.insert(all.end(), widths.begin(), widths.end());
+    return nn::Mlp<Scalar>(arena, name, all, nn::Activation::ReLU, rng, nn::Activation::ReLU);
+  }
+
+  /// Embeds (a, s, r), concatenates [e_a; e_s; e_r] and runs the layers before the GRU.
+  void embed(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states, const MatrixRef<Scalar>& rewards,
+             EncoderCache<Scalar>& c) const {
+    const Index n = rewards.cols();
+    detail::require_shape("RnnEncoder: rewards", rewards, 1, n);
+    detail::require_shape("RnnEncoder: states", states, state_dim_, n);
+    detail::require_shape("RnnEncoder: actions", actions, action_dim_, n);
+    c.actions = squash_ ? Matrix<Scalar>(actions.array().tanh().matrix()) : Matrix<Scalar>(actions);
+    c.states = states;
+    c.rewards = rewards;
+    embed_action_.forward(c.actions, c.ea);
+    embed_state_.forward(c.states, c.es);
+    embed_reward_.forward(c.rewards, c.er);
+    c.x.resize(c.ea.rows() + c.es.rows() + c.er.rows(), n);
+    c.x << c.ea, c.es, c.er;
+    if (before_)
+      c.gru_in = before_->forward(c.x, c.before);
+    else
+      c.gru_in = c.x;
+  }
+
+  void heads(const MatrixRef<Scalar>& h, Belief<Scalar>& out, EncoderCache<Scalar>* c = nullptr) const {
+    Matrix<Scalar> in;
+    if (after_) {
+      nn::MlpCache<Scalar> local;
+      in = after_->forward(h, c ? c->after : local);
+    } else {
+      in = h;
+    }
+    mu_.forward(in, out.mean);
+    logvar_.forward(in, out.logvar);
+    if (c) c->head_in.swap(in);
+  }
+
+  Index state_dim_, action_dim_;
+  bool squash_;
+  Index tbptt_;
+  /// Open only while the members below are constructed, so they all land in one group.
+  std::unique_ptr<typename nn::ParameterArena<Scalar>::GroupScope> scope_;
+  FeatureExtractor<Scalar> embed_action_, embed_state_, embed_reward_;
+  std::optional<nn::Mlp<Scalar>> before_;
+  nn::Gru<Scalar> gru_;
+  std::optional<nn::Mlp<Scalar>> after_;
+  nn::Linear<Scalar> mu_, logvar_;
+};
+
+}  // namespace hyperx::vae

@@ -1,0 +1,160 @@
+// The VAE's trajectory buffer: finished meta-episodes (a ring), plus each environment's
+// running, unfinished one.
+#pragma once
+
+#include <numeric>
+#include <vector>
+
+#include "hyperx/core/rng.hpp"
+#include "hyperx/vae/trajectory_batch.hpp"
+
+namespace hyperx::vae {
+
+/// Holds up to `capacity` finished meta-episodes of at most `horizon` transitions, zero-padded,
+/// with their lengths, tasks and task ids; the oldest are overwritten first. `insert` appends one
+/// step of all N environments to their running trajectories and moves each one that finished
+/// (done) into the ring.
+template <class Scalar>
+class TrajectoryBuffer {
+ public:
+  TrajectoryBuffer(Index capacity, Index num_envs, Index horizon, Index state_dim, Index action_dim, Index task_dim)
+      : capacity_(capacity), n_(num_envs), horizon_(horizon), state_dim_(state_dim), action_dim_(action_dim),
+        task_dim_(task_dim) {
+    detail::require_positive("TrajectoryBuffer: capacity", capacity);
+    detail::require_positive("TrajectoryBuffer: num_envs", num_envs);
+    detail::require_positive("TrajectoryBuffer: horizon", horizon);
+    detail::require_positive("TrajectoryBuffer: state_dim", state_dim);
+    detail::require_positive("TrajectoryBuffer: action_dim", action_dim);
+    detail::require(task_dim >= 0, "TrajectoryBuffer: task_dim must be >= 0, got ", task_dim);
+    allocate(store_, capacity);
+    allocate(running_, num_envs);
+    lengths_.assign(std::size_t(capacity), 0);
+    running_len_.assign(std::size_t(num_envs), 0);
+  }
+
+  [[nodiscard]] Index size() const { return size_; }
+  [[nodiscard]] Index capacity() const { return capacity_; }
+  [[nodiscard]] Index horizon() const { return horizon_; }
+  [[nodiscard]] Index num_envs() const { return n_; }
+  [[nodiscard]] const std::vector<Index>& running_lengths() const { return running_len_; }
+
+  /// Appends transition (s, a, r', s') of every environment (one column each); `done` marks the
+  /// environments whose meta-episode ended with this step, `tasks`/`task_ids` the task each
+  /// step was taken in (task_ids may be empty).
+  void insert(const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& rewards,
+              const MatrixRef<Scalar>& next_obs, const Eigen::Ref<const RowVector<double>>& done,
+              const MatrixRef<Scalar>& tasks, const std::vector<Index>& task_ids = {}) {
+    detail::require_shape("TrajectoryBuffer::insert: prev_obs", prev_obs, state_dim_, n_);
+    detail::require_shape("TrajectoryBuffer::insert: next_obs", next_obs, state_dim_, n_);
+    detail::require_shape("TrajectoryBuffer::insert: actions", actions, action_dim_, n_);
+    detail::require_shape("TrajectoryBuffer::insert: rewards", rewards, 1, n_);
+    detail::require_shape("TrajectoryBuffer::insert: tasks", tasks, task_dim_, n_);
+    detail::require(done.size() == n_, "TrajectoryBuffer::insert: expected ", n_, " done flags, got ", done.size());
+    detail::require(task_ids.empty() || Index(task_ids.size()) == n_, "TrajectoryBuffer::insert: expected ", n_,
+                    " task ids or none, got ", task_ids.size());
+    for (Index i = 0; i < n_; ++i)
+      detail::require(running_len_[std::size_t(i)] < horizon_, "TrajectoryBuffer::insert: the trajectory of environment ",
+                      i, " is longer than the horizon ", horizon_, " (missing done?)");
+    for (Index i = 0; i < n_; ++i) {
+      Index& len = running_len_[std::size_t(i)];
+      const Index c = i * horizon_ + len;
+      running_.prev_obs.col(c) = prev_obs.col(i);
+      running_.actions.col(c) = actions.col(i);
+      running_.rewards(0, c) = rewards(0, i);
+      running_.next_obs.col(c) = next_obs.col(i);
+      running_.tasks.col(i) = tasks.col(i);
+      running_.ids[std::size_t(i)] = task_ids.empty() ? 0 : task_ids[std::size_t(i)];
+      ++len;
+      if (done(i) != 0) finish(i);
+    }
+  }
+
+  /// `count` distinct finished trajectories drawn uniformly (all of them if fewer are stored),
+  /// as a time-major batch of `horizon` steps.
+  [[nodiscard]] TrajectoryBatch<Scalar> sample(Index count, Rng& rng) const {
+    detail::require(size_ > 0, "TrajectoryBuffer::sample: the buffer holds no finished trajectory yet");
+    detail::require_positive("TrajectoryBuffer::sample: count", count);
+    const Index n = std::min(count, size_);
+    // Partial Fisher-Yates over the stored slots: n distinct indices.
+    std::vector<Index> slots(static_cast<std::size_t>(size_));
+    std::iota(slots.begin(), slots.end(), Index(0));
+    for (Index k = 0; k < n; ++k) std::swap(slots[std::size_t(k)], slots[std::size_t(k + Index(rng.below(std::uint64_t(size_ - k))))]);
+    slots.resize(std::size_t(n));
+    return gather(store_, slots, lengths_);
+  }
+
+  /// The running trajectories of all environments (lengths = steps since their meta-episode
+  /// began), for re-encoding with the current encoder.
+  [[nodiscard]] TrajectoryBatch<Scalar> running() const {
+    std::vector<Index> all(static_cast<std::size_t>(n_));
+    std::iota(all.begin(), all.end(), Index(0));
+    return gather(running_, all, running_len_);
+  }
+
+ private:
+  struct Storage {
+    Matrix<Scalar> prev_obs, actions, rewards, next_obs, tasks;  // trajectory i at columns [i H, (i+1) H)
+    std::vector<Index> ids;
+  };
+
+  void allocate(Storage& s, Index count) {
+    s.prev_obs = Matrix<Scalar>::Zero(state_dim_, count * horizon_);
+    s.next_obs = Matrix<Scalar>::Zero(state_dim_, count * horizon_);
+    s.actions = Matrix<Scalar>::Zero(action_dim_, count * horizon_);
+    s.rewards = Matrix<Scalar>::Zero(1, count * horizon_);
+    s.tasks = Matrix<Scalar>::Zero(task_dim_, count);
+    s.ids.assign(std::size_t(count), 0);
+  }
+
+  /// Moves environment i's running trajectory into the ring and clears it.
+  void finish(Index i) {
+    const Index src = i * horizon_, dst = next_ * horizon_;
+    const Index len = running_len_[std::size_t(i)];
+    store_.prev_obs.middleCols(dst, horizon_) = running_.prev_obs.middleCols(src, horizon_);
+    store_.actions.middleCols(dst, horizon_) = running_.actions.middleCols(src, horizon_);
+    store_.rewards.middleCols(dst, horizon_) = running_.rewards.middleCols(src, horizon_);
+    store_.next_obs.middleCols(dst, horizon_) = running_.next_obs.middleCols(src, horizon_);
+    store_.tasks.col(next_) = running_.tasks.col(i);
+    store_.ids[std::size_t(next_)] = running_.ids[std::size_t(i)];
+    lengths_[std::size_t(next_)] = len;
+    running_.prev_obs.middleCols(src, horizon_).setZero();
+    running_.actions.middleCols(src, horizon_).setZero();
+    running_.rewards.middleCols(src, horizon_).setZero();
+    running_.next_obs.middleCols(src, horizon_).setZero();
+    running_len_[std::size_t(i)] = 0;
+    next_ = (next_ + 1) % capacity_;
+    size_ = std::min(size_ + 1, capacity_);
+  }
+
+  [[nodiscard]] TrajectoryBatch<Scalar> gather(const Storage& s, const std::vector<Index>& slots,
+                                               const std::vector<Index>& lengths) const {
+    const Index B = Index(slots.size()), T = horizon_;
+    TrajectoryBatch<Scalar> out;
+    out.prev_obs.resize(state_dim_, T * B);
+    out.next_obs.resize(state_dim_, T * B);
+    out.actions.resize(action_dim_, T * B);
+    out.rewards.resize(1, T * B);
+    out.tasks.resize(task_dim_, B);
+    for (Index b = 0; b < B; ++b) {
+      const Index slot = slots[std::size_t(b)];
+      out.lengths.push_back(lengths[std::size_t(slot)]);
+      out.task_ids.push_back(s.ids[std::size_t(slot)]);
+      out.tasks.col(b) = s.tasks.col(slot);
+      for (Index t = 0; t < T; ++t) {
+        const Index from = slot * T + t, to = t * B + b;
+        out.prev_obs.col(to) = s.prev_obs.col(from);
+        out.next_obs.col(to) = s.next_obs.col(from);
+        out.actions.col(to) = s.actions.col(from);
+        out.rewards(0, to) = s.rewards(0, from);
+      }
+    }
+    return out;
+  }
+
+  Index capacity_, n_, horizon_, state_dim_, action_dim_, task_dim_;
+  Storage store_, running_;
+  std::vector<Index> lengths_, running_len_;
+  Index size_ = 0, next_ = 0;
+};
+
+}  // namespace hyperx::vae
