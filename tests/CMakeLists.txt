@@ -34,7 +34,11 @@ hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp)
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
   find_package(nlohmann_json 3 REQUIRED)
-  hyperx_add_test(hyperx_fixture_tests nn/test_torch_fixtures.cpp)
+  set(fixture_sources nn/test_torch_fixtures.cpp)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vae/test_vae_fixture.cpp)
+    list(APPEND fixture_sources vae/test_vae_fixture.cpp)
+  endif()
+  hyperx_add_test(hyperx_fixture_tests ${fixture_sources})
   target_link_libraries(hyperx_fixture_tests PRIVATE nlohmann_json::nlohmann_json)
 endif()
 
