@@ -29,7 +29,7 @@ hyperx_add_test(hyperx_env_tests
   env/test_bamdp.cpp)
 
 # vae/: the belief model (encoder, decoders, ELBO, buffer).
-hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp)
+hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)

@@ -237,30 +237,31 @@ TEST(VaeEncoder, ReEncodingRunningTrajectoriesGivesTheCurrentBeliefs) {
 TEST(VaeErrorBonus, EqualsTheLossOfEachTransitionUnderItsPosteriorSample) {
   VaeConfig c = small_config();
   c.decode_task = false;
+  c.rew_loss_coeff = 0.7;
+  c.state_loss_coeff = 1.3;
   VariBad<double> model(c, 3, 4, 5);
   Rng rng(10);
-  Belief<double> post{test::random_matrix(3, 3, rng), test::random_matrix(3, 3, rng)};
+  const Belief<double> post{test::random_matrix(3, 3, rng), test::random_matrix(3, 3, rng)};
   const Mat s = test::random_matrix(2, 3, rng), a = test::random_matrix(2, 3, rng), s2 = test::random_matrix(2, 3, rng);
-  const Mat r = test::random_matrix(1, 3, rng);
-  const Rng saved = model.rng();
+  const Mat r = test::random_matrix(1, 3, rng, 3.0);  // beyond 1: the targets are normalised
+  Rng noise = model.rng();
   const RowVector<double> err = model.reconstruction_error(post, s, a, r, s2);
-  // The same through the ELBO machinery: one-step trajectories decoded only by their own
-  // posterior, with the same noise.
-  Rng noise = saved;
+  // Expected, the plain way: the same noise, each transition's decoder input materialised.
   Mat eps(3, 3);
   for (Index i = 0; i < 9; ++i) eps(i) = noise.normal();
   const Mat z = (post.mean.array() + (0.5 * post.logvar.array()).exp() * eps.array()).matrix();
-  ASSERT_EQ(err.size(), 3);
-  for (Index j = 0; j < 3; ++j) EXPECT_GE(err(j), 0.0);
-  // Changing the reward of transition 1 changes only its error.
-  Mat r2 = r;
-  r2(1) += 0.3;
-  model.rng() = saved;
-  const RowVector<double> err2 = model.reconstruction_error(post, s, a, r2, s2);
-  EXPECT_EQ(err2(0), err(0));
-  EXPECT_NE(err2(1), err(1));
-  EXPECT_EQ(err2(2), err(2));
-  (void)z;
+  TransitionEmbedding<double> re, se;
+  model.reward_decoder()->embed(s, a, s2, re);
+  model.state_decoder()->embed(s, a, se);
+  const Mat reward_target = r / model.max_reward_seen();
+  EXPECT_DOUBLE_EQ(model.max_reward_seen(), r.cwiseAbs().maxCoeff());
+  for (Index j = 0; j < 3; ++j) {
+    DecodePairs<double> one;
+    one.push(j, j, 1.0);
+    const double rew = model.reward_decoder()->mlp().weighted_mse_naive(z, re.e, reward_target, one, nullptr, nullptr);
+    const double st = model.state_decoder()->mlp().weighted_mse_naive(z, se.e, s2, one, nullptr, nullptr);
+    EXPECT_NEAR(err(j), 0.7 * rew + 1.3 * st, 1e-12) << j;
+  }
 }
 
 }  // namespace

@@ -55,6 +55,10 @@ class VariBad {
   [[nodiscard]] optim::Adam<Scalar>& optimizer() { return *adam_; }
   [[nodiscard]] Rng& rng() { return rng_; }
   [[nodiscard]] double max_reward_seen() const { return max_rew_; }
+  /// The decoders, or null where the configuration has none.
+  [[nodiscard]] RewardDecoder<Scalar>* reward_decoder() { return reward_ ? &*reward_ : nullptr; }
+  [[nodiscard]] StateDecoder<Scalar>* state_decoder() { return state_ ? &*state_ : nullptr; }
+  [[nodiscard]] TaskDecoder<Scalar>* task_decoder() { return task_ ? &*task_ : nullptr; }
 
   /// The ELBO loss of `batch` (to be minimised: reconstruction errors plus KL terms). With
   /// `backward`, accumulates its gradient with respect to every encoder and decoder parameter.
