@@ -31,6 +31,9 @@ hyperx_add_test(hyperx_env_tests
 # vae/: the belief model (encoder, decoders, ELBO, buffer).
 hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
 
+# rl/: actor-critic, rollout storage and GAE, PPO.
+hyperx_add_test(hyperx_rl_tests rl/test_ppo.cpp)
+
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
   find_package(nlohmann_json 3 REQUIRED)

@@ -24,16 +24,22 @@ class RunningMeanStd {
                     initial_count);
   }
 
+  /// How a batch's own variance is estimated before the merge: population (divide by n, numpy's
+  /// default, used by the baselines' VecNormalize) or sample (divide by n - 1, torch's default,
+  /// used by the reference policy's input normalisation).
+  enum class BatchVariance { Population, Sample };
+
   /// Merge a batch, one sample per column.
   template <class Derived>
-  void update(const Eigen::MatrixBase<Derived>& batch) {
+  void update(const Eigen::MatrixBase<Derived>& batch, BatchVariance kind = BatchVariance::Population) {
     detail::require_rows("RunningMeanStd::update: batch", batch, dim());
     detail::require(batch.cols() > 0, "RunningMeanStd::update: batch must have >= 1 column");
     detail::require_finite("RunningMeanStd::update: batch", batch);
     const Matrix<double> x = batch.template cast<double>();
     const double n_b = static_cast<double>(x.cols());
     const Vector<double> mean_b = x.rowwise().mean();
-    const Vector<double> var_b = (x.colwise() - mean_b).array().square().rowwise().mean();
+    const double denominator = kind == BatchVariance::Sample && n_b > 1 ? n_b - 1 : n_b;
+    const Vector<double> var_b = (x.colwise() - mean_b).array().square().rowwise().sum() / denominator;
     merge(mean_b, var_b, n_b);
   }
 

@@ -1,0 +1,176 @@
+// Proximal policy optimisation with a clipped value loss, as the reference trains the policy.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include "hyperx/nn/loss.hpp"
+#include "hyperx/optim/adam.hpp"
+#include "hyperx/optim/clip_grad_norm.hpp"
+#include "hyperx/optim/lr_schedule.hpp"
+#include "hyperx/rl/actor_critic.hpp"
+#include "hyperx/rl/rollout_storage.hpp"
+
+namespace hyperx::rl {
+
+/// The reference's PPO options; defaults as its Treasure Mountain configuration.
+struct PpoConfig {
+  double lr = 7e-4;            ///< lr_policy
+  double eps = 1e-8;           ///< Adam epsilon
+  double clip_param = 0.05;    ///< ppo_clip_param: ratio and value clipping
+  double value_loss_coef = 0.5;
+  double entropy_coef = 0.001;  ///< policy_entropy_coef
+  double max_grad_norm = 0.5;
+  Index num_epochs = 2;         ///< ppo_num_epochs
+  Index num_minibatch = 8;      ///< ppo_num_minibatch
+  bool anneal_lr = false;       ///< policy_anneal_lr: linear decay over total_updates
+  long long total_updates = 1;  ///< updates in the whole run (for anneal_lr)
+
+  void validate() const {
+    detail::require(lr > 0 && std::isfinite(lr), "PpoConfig.lr: expected a positive value, got ", lr);
+    detail::require(clip_param > 0, "PpoConfig.clip_param: expected > 0, got ", clip_param);
+    detail::require(value_loss_coef >= 0, "PpoConfig.value_loss_coef: expected >= 0, got ", value_loss_coef);
+    detail::require(entropy_coef >= 0, "PpoConfig.entropy_coef: expected >= 0, got ", entropy_coef);
+    detail::require(max_grad_norm > 0, "PpoConfig.max_grad_norm: expected > 0, got ", max_grad_norm);
+    detail::require(num_epochs > 0, "PpoConfig.num_epochs: expected > 0, got ", num_epochs);
+    detail::require(num_minibatch > 0, "PpoConfig.num_minibatch: expected > 0, got ", num_minibatch);
+    detail::require(total_updates > 0, "PpoConfig.total_updates: expected > 0, got ", total_updates);
+  }
+};
+
+/// Averages over the minibatch steps of one update, for logging.
+struct PpoStats {
+  double value_loss = 0, action_loss = 0, entropy = 0, loss = 0;
+  double approx_kl = 0;      ///< mean(log pi_old - log pi) before each step
+  double clip_fraction = 0;  ///< share of samples with |ratio - 1| > clip_param
+  double grad_norm = 0;      ///< before clipping
+  double lr = 0;             ///< the learning rate used
+};
+
+/// The PPO loss of one minibatch of m samples and its per-sample gradients:
+///   L = value_loss_coef * 1/2 mean max(l(V), l(V_clip)) - mean min(rho A, clip(rho) A) - c_H mean H,
+/// l = smooth-L1 to the return, V_clip = V_old + clip(V - V_old, -eps, eps), rho = exp(log pi -
+/// log pi_old). Where the two branches of a min/max tie, the gradient is split evenly (torch).
+template <class Scalar>
+struct PpoLoss {
+  double value_loss = 0, action_loss = 0, entropy = 0, total = 0, approx_kl = 0, clip_fraction = 0;
+  RowVector<Scalar> dvalue, dlogp, dentropy;
+
+  PpoLoss(const RowVector<Scalar>& values, const RowVector<Scalar>& log_probs, const RowVector<Scalar>& entropies,
+          const RowVector<Scalar>& old_values, const RowVector<Scalar>& old_log_probs, const RowVector<Scalar>& returns,
+          const RowVector<Scalar>& advantages, const PpoConfig& c) {
+    const Index m = values.size();
+    const Scalar eps = Scalar(c.clip_param), inv_m = Scalar(1) / Scalar(m);
+    dvalue.resize(m);
+    dlogp.resize(m);
+    dentropy.setConstant(m, -Scalar(c.entropy_coef) * inv_m);
+    const auto smooth_l1 = [](Scalar d) { return std::abs(d) < Scalar(1) ? Scalar(0.5) * d * d : std::abs(d) - Scalar(0.5); };
+    const auto smooth_l1_grad = [](Scalar d) { return std::clamp(d, Scalar(-1), Scalar(1)); };
+    for (Index j = 0; j < m; ++j) {
+      // Policy: -min(rho A, clip(rho, 1 - eps, 1 + eps) A).
+      const Scalar ratio = std::exp(log_probs(j) - old_log_probs(j));
+      const Scalar a = advantages(j);
+      const Scalar clipped = std::clamp(ratio, Scalar(1) - eps, Scalar(1) + eps);
+      const Scalar s1 = ratio * a, s2 = clipped * a;
+      const Scalar inside = (ratio >= Scalar(1) - eps && ratio <= Scalar(1) + eps) ? Scalar(1) : Scalar(0);
+      const Scalar dmin = s1 < s2 ? a : s2 < s1 ? a * inside : Scalar(0.5) * (a + a * inside);  // d min / d rho
+      action_loss -= double(std::min(s1, s2)) / double(m);
+      dlogp(j) = -inv_m * dmin * ratio;
+      approx_kl += double(old_log_probs(j) - log_probs(j)) / double(m);
+      clip_fraction += (std::abs(ratio - Scalar(1)) > eps ? 1.0 : 0.0) / double(m);
+      // Value: value_loss_coef * 1/2 max(l(V), l(V_clip)).
+      const Scalar dv = values(j) - old_values(j);
+      const Scalar vclip = old_values(j) + std::clamp(dv, -eps, eps);
+      const Scalar l1 = smooth_l1(values(j) - returns(j)), l2 = smooth_l1(vclip - returns(j));
+      const Scalar g1 = smooth_l1_grad(values(j) - returns(j));
+      const Scalar g2 = smooth_l1_grad(vclip - returns(j)) * ((dv >= -eps && dv <= eps) ? Scalar(1) : Scalar(0));
+      const Scalar dmax = l1 > l2 ? g1 : l2 > l1 ? g2 : Scalar(0.5) * (g1 + g2);
+      value_loss += 0.5 * double(std::max(l1, l2)) / double(m);
+      dvalue(j) = Scalar(c.value_loss_coef) * Scalar(0.5) * inv_m * dmax;
+      entropy += double(entropies(j)) / double(m);
+    }
+    total = c.value_loss_coef * value_loss + action_loss - c.entropy_coef * entropy;
+  }
+};
+
+template <class Scalar>
+class Ppo {
+ public:
+  /// Called once per minibatch step with the minibatch's sample columns and dL/d(latent input)
+  /// (latent dim x m), before the policy's optimiser step: how an encoder trained through the
+  /// RL loss (RL2) receives its gradient.
+  using LatentGradientHook = std::function<void(const std::vector<Index>&, const Matrix<Scalar>&)>;
+
+  Ppo(ActorCritic<Scalar>& policy, const PpoConfig& config)
+      : policy_(policy),
+        config_((config.validate(), config)),
+        adam_(policy.parameters().size(), {.lr = config.lr, .eps = config.eps}),
+        schedule_(config.lr, config.total_updates) {}
+
+  [[nodiscard]] const PpoConfig& config() const { return config_; }
+  [[nodiscard]] optim::Adam<Scalar>& optimizer() { return adam_; }
+  [[nodiscard]] long long updates() const { return updates_; }
+
+  /// One PPO update on a full rollout whose returns have been computed: normalises the
+  /// advantages, updates the policy's input normalisers, recomputes the old log-probs with
+  /// them (as the reference does), then num_epochs x num_minibatch clipped steps with Adam and
+  /// the gradient norm clipped at max_grad_norm.
+  PpoStats update(RolloutStorage<Scalar>& storage, Rng& rng, const LatentGradientHook& hook = {}) {
+    const Index n = storage.num_steps() * storage.num_envs();
+    const PolicyInput<Scalar> inputs = storage.acted_inputs();
+    // A = R - V, normalised by its mean and (unbiased) std + 1e-5.
+    RowVector<Scalar> adv = storage.returns.head(n) - storage.values.head(n);
+    const Scalar mean = adv.mean();
+    const Scalar stddev = n > 1 ? std::sqrt((adv.array() - mean).square().sum() / Scalar(n - 1)) : Scalar(0);
+    adv = ((adv.array() - mean) / (stddev + Scalar(1e-5))).matrix();
+    policy_.update_normalisers(inputs);
+    ActorCriticCache<Scalar> cache;
+    const RowVector<Scalar> old_log_probs = policy_.evaluate(inputs, storage.actions, cache).log_probs;
+
+    PpoStats stats;
+    stats.lr = adam_.learning_rate();
+    const Index steps = config_.num_epochs * config_.num_minibatch;
+    auto& arena = policy_.parameters();
+    for (Index e = 0; e < config_.num_epochs; ++e) {
+      for (const std::vector<Index>& mb : storage.minibatches(config_.num_minibatch, rng)) {
+        const PolicyInput<Scalar> in = inputs.select(mb);
+        const Matrix<Scalar> act = gather(storage.actions, mb);
+        const auto ev = policy_.evaluate(in, act, cache);
+        const PpoLoss<Scalar> loss(ev.values, ev.log_probs, ev.entropy, gather(storage.values, mb),
+                                   gather(old_log_probs, mb), gather(storage.returns, mb), gather(adv, mb), config_);
+        arena.zero_grad();
+        PolicyInput<Scalar> dinput;
+        policy_.backward(act, loss.dvalue, loss.dlogp, loss.dentropy, cache, hook ? &dinput : nullptr);
+        if (hook) hook(mb, dinput.latent);
+        stats.grad_norm += double(optim::clip_grad_norm(arena.grads(), config_.max_grad_norm)) / double(steps);
+        adam_.step(arena.values(), arena.grads());
+        stats.value_loss += loss.value_loss / double(steps);
+        stats.action_loss += loss.action_loss / double(steps);
+        stats.entropy += loss.entropy / double(steps);
+        stats.loss += loss.total / double(steps);
+        stats.approx_kl += loss.approx_kl / double(steps);
+        stats.clip_fraction += loss.clip_fraction / double(steps);
+      }
+    }
+    ++updates_;
+    if (config_.anneal_lr) adam_.set_learning_rate(schedule_(updates_));
+    return stats;
+  }
+
+ private:
+  template <class M>
+  static M gather(const M& m, const std::vector<Index>& cols) {
+    M out(m.rows(), Index(cols.size()));
+    for (std::size_t j = 0; j < cols.size(); ++j) out.col(Index(j)) = m.col(cols[j]);
+    return out;
+  }
+
+  ActorCritic<Scalar>& policy_;
+  PpoConfig config_;
+  optim::Adam<Scalar> adam_;
+  optim::LinearSchedule schedule_;
+  long long updates_ = 0;
+};
+
+}  // namespace hyperx::rl
