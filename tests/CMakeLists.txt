@@ -2,13 +2,19 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Few, focused executables: header-only templates compile slowly.
+# hyperx_add_test(<name> <sources...> [LABELS <labels...>])
 function(hyperx_add_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "LABELS")
+  add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE hyperx::hyperx hyperx_project_options GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     HYPERX_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  if(arg_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${arg_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 # core/ and optim/: RNG, running statistics, errors, Adam, clipping, schedules, determinism.
@@ -33,6 +39,9 @@ hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
 
 # rl/: actor-critic, rollout storage and GAE, PPO.
 hyperx_add_test(hyperx_rl_tests rl/test_ppo.cpp)
+
+# A learning run of seconds, labelled `slow` (ctest -LE slow skips it).
+hyperx_add_test(hyperx_rl_learning_tests rl/test_ppo_learning.cpp LABELS slow)
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
