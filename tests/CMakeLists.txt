@@ -38,14 +38,18 @@ hyperx_add_test(hyperx_env_tests
 hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
 
 # rl/: actor-critic, rollout storage and GAE, PPO.
-hyperx_add_test(hyperx_rl_tests rl/test_ppo.cpp)
+find_package(nlohmann_json 3 REQUIRED)
+hyperx_add_test(hyperx_rl_tests rl/test_ppo.cpp rl/test_ppo_fixture.cpp)
+target_link_libraries(hyperx_rl_tests PRIVATE nlohmann_json::nlohmann_json)
 
 # A learning run of seconds, labelled `slow` (ctest -LE slow skips it).
 hyperx_add_test(hyperx_rl_learning_tests rl/test_ppo_learning.cpp LABELS slow)
 
+# bonus/: random prior functions, novelty and error bonuses, composition.
+hyperx_add_test(hyperx_bonus_tests bonus/test_bonus.cpp)
+
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
-  find_package(nlohmann_json 3 REQUIRED)
   set(fixture_sources nn/test_torch_fixtures.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vae/test_vae_fixture.cpp)
     list(APPEND fixture_sources vae/test_vae_fixture.cpp)

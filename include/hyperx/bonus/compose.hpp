@@ -1,0 +1,163 @@
+// Composing bonuses by type: Normalised<B>, Sum<B...>, Annealed<B>, None, and the BonusModel
+// concept the agent is written against.
+#pragma once
+
+#include <cmath>
+#include <concepts>
+#include <optional>
+#include <tuple>
+#include <utility>
+
+#include "hyperx/bonus/bonus_batch.hpp"
+#include "hyperx/bonus/config.hpp"
+#include "hyperx/core/running_mean_std.hpp"
+
+namespace hyperx::bonus {
+
+/// A reward bonus over rollout batches: built from (config, dims, seed); `reward` gives the
+/// bonus of every step with its parts; `update(frames, model, rng)` trains or anneals it.
+template <class B, class Scalar>
+concept BonusModel = std::constructible_from<B, const BonusConfig&, const BonusDims&, std::uint64_t> &&
+                     requires(B b, const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+                       { b.reward(batch, model, rng) } -> std::same_as<BonusValue<Scalar>>;
+                       b.update(1.0, model, rng);
+                     };
+
+/// No bonus (VariBAD).
+template <class Scalar>
+class None {
+ public:
+  None(const BonusConfig&, const BonusDims&, std::uint64_t) {}
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>*, Rng&) {
+    return {RowVector<Scalar>::Zero(batch.size()), {}};
+  }
+  void update(double, vae::VariBad<Scalar>*, Rng&) {}
+};
+
+/// b / sqrt(var(R_b) + 1e-8), clipped at intrinsic_rew_clip_rewards, times the inner bonus's
+/// weight, where R_b is the bonus's own discounted return per environment (gamma; restarted
+/// where a meta-episode ends) and var its running variance over environments and steps.
+template <class Inner>
+class Normalised {
+ public:
+  Normalised(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
+      : inner_(c, d, seed),
+        weight_(Inner::weight(c)),
+        gamma_(c.gamma),
+        clip_(c.intrinsic_rew_clip_rewards),
+        ret_(Vector<double>::Zero(d.num_envs)),
+        rms_(1) {
+    detail::require(d.num_envs > 0, "Normalised: num_envs must be positive, got ", d.num_envs);
+  }
+
+  [[nodiscard]] Inner& inner() { return inner_; }
+  [[nodiscard]] const RunningMeanStd& return_statistics() const { return rms_; }
+
+  template <class Scalar>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+    BonusValue<Scalar> v = inner_.reward(batch, model, rng);
+    const Index N = ret_.size();
+    detail::require(batch.size() % N == 0 && batch.done.size() == batch.size(), "Normalised: the batch has ",
+                    batch.size(), " steps and ", batch.done.size(), " done flags; expected a multiple of ", N);
+    // R_i <- gamma R_i + b_i step by step, merging each step's N returns into the statistics.
+    for (Index t = 0; t < batch.size() / N; ++t) {
+      for (Index i = 0; i < N; ++i) ret_(i) = gamma_ * ret_(i) + double(v.total(t * N + i));
+      rms_.update(ret_.transpose(), RunningMeanStd::BatchVariance::Sample);
+      for (Index i = 0; i < N; ++i)
+        if (batch.done(t * N + i) != 0) ret_(i) = 0;
+    }
+    const Scalar scale = Scalar(1.0 / std::sqrt(rms_.var()(0) + 1e-8));
+    RowVector<Scalar> out = v.total * scale;
+    if (clip_) out = out.cwiseMax(Scalar(-*clip_)).cwiseMin(Scalar(*clip_));
+    out *= Scalar(weight_);
+    v.parts.emplace_back(Inner::name, out);
+    v.total = out;
+    return v;
+  }
+
+  template <class Scalar>
+  void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
+    inner_.update(frames, model, rng);
+  }
+
+ private:
+  Inner inner_;
+  double weight_, gamma_;
+  std::optional<double> clip_;
+  Vector<double> ret_;
+  RunningMeanStd rms_;
+};
+
+/// The sum of several bonuses; each reports its parts.
+template <class... Bs>
+class Sum {
+ public:
+  Sum(const BonusConfig& c, const BonusDims& d, std::uint64_t seed) : parts_(make(c, d, seed, std::index_sequence_for<Bs...>{})) {}
+
+  template <std::size_t I>
+  [[nodiscard]] auto& part() { return std::get<I>(parts_); }
+
+  template <class Scalar>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+    BonusValue<Scalar> out{RowVector<Scalar>::Zero(batch.size()), {}};
+    std::apply(
+        [&](auto&... b) {
+          (
+              [&] {
+                BonusValue<Scalar> v = b.reward(batch, model, rng);
+                out.total += v.total;
+                for (auto& p : v.parts) out.parts.push_back(std::move(p));
+              }(),
+              ...);
+        },
+        parts_);
+    return out;
+  }
+
+  template <class Scalar>
+  void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
+    std::apply([&](auto&... b) { (b.update(frames, model, rng), ...); }, parts_);
+  }
+
+ private:
+  template <std::size_t... I>
+  static std::tuple<Bs...> make(const BonusConfig& c, const BonusDims& d, std::uint64_t seed, std::index_sequence<I...>) {
+    // Each part draws its random networks from its own stream of the seed.
+    return std::tuple<Bs...>(Bs(c, d, Rng(seed).stream(I)())...);
+  }
+  std::tuple<Bs...> parts_;
+};
+
+/// The inner bonus times w = 1 - frames / num_frames (never below 0), updated by `update`;
+/// with anneal_exploration_bonus_weights false, w stays 1.
+template <class Inner>
+class Annealed {
+ public:
+  Annealed(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
+      : inner_(c, d, seed), anneal_(c.anneal_exploration_bonus_weights), num_frames_(c.num_frames) {}
+
+  [[nodiscard]] Inner& inner() { return inner_; }
+  [[nodiscard]] double weight() const { return weight_; }
+
+  template <class Scalar>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+    BonusValue<Scalar> v = inner_.reward(batch, model, rng);
+    v.total *= Scalar(weight_);
+    v.parts.emplace_back("annealed_total", v.total);
+    return v;
+  }
+
+  template <class Scalar>
+  void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
+    if (anneal_) weight_ = std::max(0.0, 1.0 - frames / num_frames_);
+    inner_.update(frames, model, rng);
+  }
+
+ private:
+  Inner inner_;
+  bool anneal_;
+  double num_frames_;
+  double weight_ = 1.0;
+};
+
+}  // namespace hyperx::bonus

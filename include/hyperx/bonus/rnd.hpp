@@ -1,0 +1,186 @@
+// Random network distillation with randomised prior functions (HyperX appendix A.1):
+// B fixed random prior networks f_j and trained predictors g_j.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hyperx/bonus/config.hpp"
+#include "hyperx/core/running_mean_std.hpp"
+#include "hyperx/nn/mlp.hpp"
+#include "hyperx/optim/adam.hpp"
+
+namespace hyperx::bonus {
+
+/// Inputs come in parts (state part, belief part, ...), each features x n.
+template <class Scalar>
+using InputParts = std::vector<Matrix<Scalar>>;
+
+/// An ensemble of B (prior, predictor) pairs on multi-part inputs x = (x_1, ..., x_P).
+///
+/// Prior f_j: each part embedded by its own linear layer (width rpf_embedding_dim), ReLU after
+/// the concatenation, ReLU layers `layers_rpf_prior`, linear output; every parameter multiplied
+/// by rpf_init_weight_scale; never trained. Predictor g_j: an MLP on the concatenated parts
+/// (`layers_rpf_predictor`, ReLU), trained with Adam (lr_rpf) on the mean squared error.
+/// Per input, e_j = mean_d (f_j - g_j)_d^2 and the bonus is eq. (8):
+///   r = max(0, mean_j e_j + beta var_j e_j - sigma_A^2)
+/// (var the sample variance over the B pairs; 0 for B = 1).
+template <class Scalar>
+class RndEnsemble {
+ public:
+  RndEnsemble(const BonusConfig& c, const std::vector<Index>& part_dims, std::uint64_t seed)
+      : config_((c.validate(), c)),
+        dims_(part_dims),
+        prior_arena_(std::make_unique<nn::ParameterArena<Scalar>>()),
+        predictor_arena_(std::make_unique<nn::ParameterArena<Scalar>>()) {
+    detail::require(!part_dims.empty(), "RndEnsemble: expected at least one input part");
+    Index total = 0;
+    for (std::size_t p = 0; p < part_dims.size(); ++p) {
+      detail::require(part_dims[p] > 0, "RndEnsemble: input part ", p, " has size ", part_dims[p], "; expected > 0");
+      total += part_dims[p];
+      rms_.emplace_back(part_dims[p]);
+    }
+    Rng rng(seed);
+    for (Index j = 0; j < c.rpf_ensemble_size; ++j) {
+      Prior prior;
+      {
+        typename nn::ParameterArena<Scalar>::GroupScope scope(*prior_arena_, "prior" + std::to_string(j));
+        for (std::size_t p = 0; p < part_dims.size(); ++p)
+          prior.embed.emplace_back(*prior_arena_, "embed" + std::to_string(p), part_dims[p], c.rpf_embedding_dim, rng);
+        std::vector<Index> widths{c.rpf_embedding_dim * Index(part_dims.size())};
+        widths.insert(widths.end(), c.layers_rpf_prior.begin(), c.layers_rpf_prior.end());
+        widths.push_back(c.rpf_output_dim);
+        prior.mlp.emplace(*prior_arena_, "mlp", widths, nn::Activation::ReLU, rng);
+      }
+      priors_.push_back(std::move(prior));
+      std::vector<Index> widths{total};
+      widths.insert(widths.end(), c.layers_rpf_predictor.begin(), c.layers_rpf_predictor.end());
+      widths.push_back(c.rpf_output_dim);
+      predictors_.emplace_back(*predictor_arena_, "predictor" + std::to_string(j), widths, nn::Activation::ReLU, rng);
+    }
+    if (c.rpf_use_orthogonal_init)
+      for (auto* arena : {prior_arena_.get(), predictor_arena_.get()})
+        for (const auto& e : arena->entries()) {
+          if (e.name.find("weight") != std::string::npos)
+            nn::init::orthogonal(arena->value(e.param), 1.0, rng);
+          else
+            nn::init::constant(arena->value(e.param), 0.0);
+        }
+    prior_arena_->values() *= Scalar(c.rpf_init_weight_scale);
+    adam_.emplace(predictor_arena_->size(), optim::AdamOptions{.lr = c.lr_rpf});
+  }
+
+  [[nodiscard]] Index ensemble_size() const { return Index(priors_.size()); }
+  [[nodiscard]] const nn::ParameterArena<Scalar>& prior_parameters() const { return *prior_arena_; }
+  [[nodiscard]] nn::ParameterArena<Scalar>& predictor_parameters() { return *predictor_arena_; }
+
+  /// Updates the running std of each input part (used when rpf_norm_inputs).
+  void update_normalisation(const InputParts<Scalar>& x) {
+    check(x);
+    for (std::size_t p = 0; p < x.size(); ++p) rms_[p].update(x[p], RunningMeanStd::BatchVariance::Sample);
+  }
+
+  /// e_j for every pair j (rows) and input (columns): mean over outputs of (f_j - g_j)^2.
+  [[nodiscard]] Matrix<Scalar> errors(const InputParts<Scalar>& raw) const {
+    const InputParts<Scalar> x = normalised(raw);
+    const Matrix<Scalar> cat = concat(x);
+    Matrix<Scalar> e(ensemble_size(), cat.cols());
+    for (Index j = 0; j < ensemble_size(); ++j)
+      e.row(j) = (prior(j, x) - predictors_[std::size_t(j)].forward(cat)).array().square().colwise().mean().matrix();
+    return e;
+  }
+
+  /// The bonus of eq. (8) per input.
+  [[nodiscard]] RowVector<Scalar> bonus(const InputParts<Scalar>& x) const {
+    const Matrix<Scalar> e = errors(x);
+    const RowVector<Scalar> mean = e.colwise().mean();
+    RowVector<Scalar> out = mean;
+    if (ensemble_size() > 1 && config_.rpf_beta > 0) {
+      const RowVector<Scalar> var =
+          ((e.rowwise() - mean).array().square().colwise().sum() / Scalar(ensemble_size() - 1)).matrix();
+      out += Scalar(config_.rpf_beta) * var;
+    }
+    return (out.array() - Scalar(config_.rpf_aleatoric_noise)).max(Scalar(0)).matrix();
+  }
+
+  /// One Adam step of every predictor on L = mean_j mean_inputs e_j; returns L before the step.
+  Scalar update(const InputParts<Scalar>& raw) {
+    const InputParts<Scalar> x = normalised(raw);
+    const Matrix<Scalar> cat = concat(x);
+    const Index n = cat.cols(), D = config_.rpf_output_dim, B = ensemble_size();
+    predictor_arena_->zero_grad();
+    double loss = 0;
+    nn::MlpCache<Scalar> cache;
+    for (Index j = 0; j < B; ++j) {
+      const Matrix<Scalar> target = prior(j, x);
+      const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward(cat, cache);
+      const Matrix<Scalar> diff = g - target;
+      loss += double(diff.squaredNorm()) / double(n * D * B);
+      predictors_[std::size_t(j)].backward(diff * (Scalar(2) / Scalar(n * D * B)), cache, nullptr);
+    }
+    adam_->step(predictor_arena_->values(), predictor_arena_->grads());
+    return Scalar(loss);
+  }
+
+ private:
+  struct Prior {
+    std::vector<nn::Linear<Scalar>> embed;
+    std::optional<nn::Mlp<Scalar>> mlp;
+  };
+
+  /// f_j(x): per-part embeddings, ReLU over their concatenation, then the MLP.
+  [[nodiscard]] Matrix<Scalar> prior(Index j, const InputParts<Scalar>& x) const {
+    const Prior& f = priors_[std::size_t(j)];
+    const Index w = config_.rpf_embedding_dim;
+    Matrix<Scalar> h(w * Index(x.size()), x.front().cols());
+    for (std::size_t p = 0; p < x.size(); ++p) h.middleRows(Index(p) * w, w) = f.embed[p].forward(x[p]);
+    nn::activate(nn::Activation::ReLU, h);
+    return f.mlp->forward(h);
+  }
+
+  void check(const InputParts<Scalar>& x) const {
+    detail::require(x.size() == dims_.size(), "RndEnsemble: expected ", dims_.size(), " input parts, got ", x.size());
+    for (std::size_t p = 0; p < x.size(); ++p) {
+      detail::require_rows("RndEnsemble: input part", x[p], dims_[p]);
+      detail::require(x[p].cols() == x.front().cols(), "RndEnsemble: input parts have different batch sizes");
+    }
+  }
+
+  /// x_p / sqrt(var_p + 1e-8) where var_p != 0, when rpf_norm_inputs (the reference divides
+  /// by the running std without centring).
+  [[nodiscard]] InputParts<Scalar> normalised(const InputParts<Scalar>& raw) const {
+    check(raw);
+    InputParts<Scalar> x = raw;
+    if (!config_.rpf_norm_inputs) return x;
+    for (std::size_t p = 0; p < x.size(); ++p)
+      for (Index r = 0; r < x[p].rows(); ++r) {
+        const double var = rms_[p].var()(r);
+        if (var != 0) x[p].row(r) /= Scalar(std::sqrt(var + 1e-8));
+      }
+    return x;
+  }
+
+  static Matrix<Scalar> concat(const InputParts<Scalar>& x) {
+    Index rows = 0;
+    for (const auto& p : x) rows += p.rows();
+    Matrix<Scalar> out(rows, x.front().cols());
+    Index r = 0;
+    for (const auto& p : x) {
+      out.middleRows(r, p.rows()) = p;
+      r += p.rows();
+    }
+    return out;
+  }
+
+  BonusConfig config_;
+  std::vector<Index> dims_;
+  std::unique_ptr<nn::ParameterArena<Scalar>> prior_arena_, predictor_arena_;
+  std::vector<Prior> priors_;
+  std::vector<nn::Mlp<Scalar>> predictors_;
+  std::vector<RunningMeanStd> rms_;
+  std::optional<optim::Adam<Scalar>> adam_;
+};
+
+}  // namespace hyperx::bonus
