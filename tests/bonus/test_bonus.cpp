@@ -38,8 +38,10 @@ TEST(Rnd, BonusFallsWhereThePredictorTrainedAndStaysHighElsewhere) {
   Rng rng(2);
   for (int i = 0; i < 600; ++i) rnd.update({uniform(2, 64, 0, 1, rng), uniform(3, 64, 0, 1, rng)});
   const RowVector<float> seen = rnd.bonus({uniform(2, 500, 0, 1, rng), uniform(3, 500, 0, 1, rng)});
-  const RowVector<float> unseen = rnd.bonus({uniform(2, 500, 3, 4, rng), uniform(3, 500, 0, 1, rng)});
-  std::printf("mean bonus: %.4g on the trained region, %.4g on an unseen one\n", seen.mean(), unseen.mean());
+  const RowVector<float> unseen =
+      rnd.bonus({uniform(2, 500, 3, 4, rng), uniform(3, 500, 0, 1, rng)});
+  std::printf("mean bonus: %.4g on the trained region, %.4g on an unseen one\n", seen.mean(),
+              unseen.mean());
   EXPECT_GT(unseen.mean(), 20 * seen.mean());
 }
 
@@ -53,7 +55,8 @@ TEST(Rnd, EnsembleBonusIsMeanPlusBetaVarianceMinusNoiseClampedAtZero) {
   const Mat e = rnd.errors(x);
   ASSERT_EQ(e.rows(), 3);
   const RowVector<float> mean = e.colwise().mean();
-  const RowVector<float> var = ((e.rowwise() - mean).array().square().colwise().sum() / 2.0f).matrix();
+  const RowVector<float> var =
+      ((e.rowwise() - mean).array().square().colwise().sum() / 2.0f).matrix();
   const RowVector<float> b = rnd.bonus(x);
   for (Index j = 0; j < 20; ++j) EXPECT_NEAR(b(j), mean(j) + 0.7f * var(j), 1e-4f * b(j));
   // sigma_A^2 above every error: the bonus is clamped at zero.
@@ -67,7 +70,9 @@ TEST(Rnd, PriorIsScaledAndNeverChangesWhileThePredictorLearns) {
   RndEnsemble<float> scaled(c, {2, 3}, 5);
   c.rpf_init_weight_scale = 1.0;
   RndEnsemble<float> unscaled(c, {2, 3}, 5);
-  EXPECT_LT((scaled.prior_parameters().values() - 10.0f * unscaled.prior_parameters().values()).norm(), 1e-5f);
+  EXPECT_LT(
+      (scaled.prior_parameters().values() - 10.0f * unscaled.prior_parameters().values()).norm(),
+      1e-5f);
   const Vector<float> before = scaled.prior_parameters().values();
   const Vector<float> predictor = scaled.predictor_parameters().values();
   Rng rng(6);
@@ -95,7 +100,8 @@ struct RewardAsBonus {
   void update(double, vae::VariBad<float>*, Rng&) { ++updates; }
 };
 
-BonusBatch<float> batch_of(const std::vector<float>& r, const std::vector<double>& done, Index envs) {
+BonusBatch<float> batch_of(const std::vector<float>& r, const std::vector<double>& done,
+                           Index envs) {
   BonusBatch<float> b;
   b.num_envs = envs;
   b.rewards = Eigen::Map<const RowVector<float>>(r.data(), Index(r.size()));
@@ -171,8 +177,10 @@ TEST(HyperStateNovelty, RewardsHyperStatesAndTrainsFromTheBeliefModelsBuffer) {
   vae::VariBad<float> model(vc, 2, 5, 1);
   Rng rng(2);
   for (int t = 0; t < 10; ++t) {  // two meta-episodes of 5 steps per environment
-    const Mat s = uniform(2, 2, -1, 1, rng), a = uniform(2, 2, -1, 1, rng), r = uniform(1, 2, -1, 1, rng);
-    model.buffer().insert(s, a, r, s, RowVector<double>::Constant(2, t % 5 == 4 ? 1.0 : 0.0), Mat::Zero(2, 2));
+    const Mat s = uniform(2, 2, -1, 1, rng), a = uniform(2, 2, -1, 1, rng),
+              r = uniform(1, 2, -1, 1, rng);
+    model.buffer().insert(s, a, r, s, RowVector<double>::Constant(2, t % 5 == 4 ? 1.0 : 0.0),
+                          Mat::Zero(2, 2));
   }
   BonusConfig c = small_config();
   c.rpf_batch_size = 16;
@@ -190,8 +198,8 @@ TEST(HyperStateNovelty, RewardsHyperStatesAndTrainsFromTheBeliefModelsBuffer) {
   EXPECT_TRUE((v.total.array() > 0).all());
   std::vector<std::string> names;
   for (const auto& p : v.parts) names.push_back(p.first);
-  EXPECT_EQ(names, (std::vector<std::string>{"hyperstate_raw", "hyperstate", "vae_error_raw", "vae_error",
-                                             "annealed_total"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"hyperstate_raw", "hyperstate", "vae_error_raw",
+                                             "vae_error", "annealed_total"}));
   const Vector<float> before = hx.inner().part<0>().inner().rnd().predictor_parameters().values();
   hx.update(100, &model, rng);
   EXPECT_NE(hx.inner().part<0>().inner().rnd().predictor_parameters().values(), before);

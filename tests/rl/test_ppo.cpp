@@ -22,8 +22,9 @@ TEST(Gae, HandComputedCaseWithATimeLimitAndATrueEnd) {
   PolicyInput<double> in;
   in.state = Mat::Zero(1, 1);
   for (int t = 0; t < 4; ++t)
-    s.insert(in, Mat::Zero(1, 1), RowVec::Zero(1), RowVec::Constant(1, V[t]), RowVec::Constant(1, r[t]),
-             RowVec::Constant(1, r[t]), RowVec::Constant(1, mask_next[t]), RowVec::Constant(1, bad_next[t]));
+    s.insert(in, Mat::Zero(1, 1), RowVec::Zero(1), RowVec::Constant(1, V[t]),
+             RowVec::Constant(1, r[t]), RowVec::Constant(1, r[t]),
+             RowVec::Constant(1, mask_next[t]), RowVec::Constant(1, bad_next[t]));
   const double g = 0.9, l = 0.8;
   s.compute_returns(RowVec::Constant(1, V[4]), s.rewards_raw, g, l, true);
   // By hand, backwards: step 3 is cut by the time limit: A_3 = 0, R_3 = V_3.
@@ -82,7 +83,8 @@ void check_ppo_gradients(bool discrete) {
   in.task = test::random_matrix(2, m, rng);
   policy.update_normalisers(in);  // non-trivial normalisation
   Mat actions(policy.action_rows(), m);
-  for (Index i = 0; i < actions.size(); ++i) actions(i) = discrete ? double(rng.below(4)) : rng.uniform(-1, 1);
+  for (Index i = 0; i < actions.size(); ++i)
+    actions(i) = discrete ? double(rng.below(4)) : rng.uniform(-1, 1);
   PpoConfig pc;
   pc.clip_param = 0.2;
   pc.entropy_coef = 0.05;
@@ -100,7 +102,8 @@ void check_ppo_gradients(bool discrete) {
   const auto loss = [&] {
     ActorCriticCache<double> c;
     const auto ev = policy.evaluate(in, actions, c);
-    return PpoLoss<double>(ev.values, ev.log_probs, ev.entropy, old_v, old_lp, returns, adv, pc).total;
+    return PpoLoss<double>(ev.values, ev.log_probs, ev.entropy, old_v, old_lp, returns, adv, pc)
+        .total;
   };
   const auto ev = policy.evaluate(in, actions, cache);
   const PpoLoss<double> l(ev.values, ev.log_probs, ev.entropy, old_v, old_lp, returns, adv, pc);

@@ -66,8 +66,9 @@ TEST(PpoLearning, SolvesTheDensePointRobotWhenGivenTheGoal) {
       const env::VecStep s = venv.step(a.actions.cast<double>());
       const RowVector<double> r_norm = normalise(s.rewards, s.done);
       obs = s.next_observations;
-      storage.insert(inputs(obs, s.next_tasks), a.actions, a.log_probs, a.values, s.rewards.cast<float>(),
-                     r_norm.cast<float>(), (1.0 - s.done.array()).matrix().cast<float>(),
+      storage.insert(inputs(obs, s.next_tasks), a.actions, a.log_probs, a.values,
+                     s.rewards.cast<float>(), r_norm.cast<float>(),
+                     (1.0 - s.done.array()).matrix().cast<float>(),
                      (1.0 - s.time_limit.array()).matrix().cast<float>());
     }
     const RowVector<float> next_value = policy.value(inputs(obs, venv.tasks()));
@@ -76,8 +77,8 @@ TEST(PpoLearning, SolvesTheDensePointRobotWhenGivenTheGoal) {
     storage.after_update();
   }
   const double after = evaluate(policy, 32, 100);
-  std::printf("dense point robot, mean evaluation return: %.1f before, %.1f after %d frames\n", before, after,
-              120 * int(kSteps * kEnvs));
+  std::printf("dense point robot, mean evaluation return: %.1f before, %.1f after %d frames\n",
+              before, after, 120 * int(kSteps * kEnvs));
   EXPECT_LT(before, -50.0);
   EXPECT_GT(after, -15.0);
 }

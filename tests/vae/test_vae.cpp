@@ -36,8 +36,8 @@ VaeConfig small_config() {
 }
 
 template <class Scalar>
-TrajectoryBatch<Scalar> random_batch(Index T, std::vector<Index> lengths, Rng& rng, Index state_dim = 2,
-                                     Index action_dim = 2) {
+TrajectoryBatch<Scalar> random_batch(Index T, std::vector<Index> lengths, Rng& rng,
+                                     Index state_dim = 2, Index action_dim = 2) {
   TrajectoryBatch<Scalar> b;
   const Index B = Index(lengths.size());
   b.lengths = lengths;
@@ -145,7 +145,7 @@ TEST(VaeElbo, PaddedStepsContributeNothing) {
   model.parameters().zero_grad();
   const double before = model.elbo(batch, eps, plan, true).total;
   const Vector<double> grads = model.parameters().grads();
-  for (Index t = 2; t < 5; ++t) {  // garbage in trajectory 1's padding
+  for (Index t = 2; t < 5; ++t) {       // garbage in trajectory 1's padding
     batch.rewards(0, t * 2 + 1) = 0.5;  // small: the largest reward seen stays the same
     batch.next_obs.col(t * 2 + 1).setConstant(3.0);
     batch.actions.col(t * 2 + 1).setConstant(-1.0);
@@ -159,11 +159,11 @@ TEST(VaeElbo, PlanCountsTermsAndDecodesPerTrajectory) {
   VaeConfig c = small_config();
   Rng rng(1);
   const auto plan = ElboPlan<double>::build({3, 1, 0}, 3, c, rng);
-  EXPECT_EQ(plan.elbo_col.size(), 4u + 2u + 1u);              // t = 0..L
-  EXPECT_EQ(plan.decodes.size(), 4 * 3 + 2 * 1);               // (L + 1) x L
+  EXPECT_EQ(plan.elbo_col.size(), 4u + 2u + 1u);  // t = 0..L
+  EXPECT_EQ(plan.decodes.size(), 4 * 3 + 2 * 1);  // (L + 1) x L
   double w = 0;
   for (double x : plan.decodes.weight) w += x;
-  EXPECT_NEAR(w, (4.0 + 2.0) / 3.0, 1e-12);                    // sum over terms, mean over decodes and trajectories
+  EXPECT_NEAR(w, (4.0 + 2.0) / 3.0, 1e-12);  // sum over terms, mean over decodes and trajectories
 }
 
 TEST(TrajectoryBuffer, StoresFinishedMetaEpisodesInARingAndSamplesDistinctOnes) {
@@ -223,7 +223,8 @@ TEST(VaeEncoder, ReEncodingRunningTrajectoriesGivesTheCurrentBeliefs) {
   Mat h = Mat::Zero(c.encoder_gru_hidden_size, 2);
   Belief<double> b;
   for (int t = 0; t < 3; ++t) {
-    Mat s = test::random_matrix(2, 2, rng), a = test::random_matrix(2, 2, rng), r = test::random_matrix(1, 2, rng);
+    Mat s = test::random_matrix(2, 2, rng), a = test::random_matrix(2, 2, rng),
+        r = test::random_matrix(1, 2, rng);
     model.buffer().insert(s, a, r, s, RowVector<double>::Zero(2), Mat::Zero(2, 2));
     model.encoder().step(a, s, r, h, b);
   }
@@ -242,7 +243,8 @@ TEST(VaeErrorBonus, EqualsTheLossOfEachTransitionUnderItsPosteriorSample) {
   VariBad<double> model(c, 3, 4, 5);
   Rng rng(10);
   const Belief<double> post{test::random_matrix(3, 3, rng), test::random_matrix(3, 3, rng)};
-  const Mat s = test::random_matrix(2, 3, rng), a = test::random_matrix(2, 3, rng), s2 = test::random_matrix(2, 3, rng);
+  const Mat s = test::random_matrix(2, 3, rng), a = test::random_matrix(2, 3, rng),
+            s2 = test::random_matrix(2, 3, rng);
   const Mat r = test::random_matrix(1, 3, rng, 3.0);  // beyond 1: the targets are normalised
   Rng noise = model.rng();
   const RowVector<double> err = model.reconstruction_error(post, s, a, r, s2);
@@ -258,8 +260,10 @@ TEST(VaeErrorBonus, EqualsTheLossOfEachTransitionUnderItsPosteriorSample) {
   for (Index j = 0; j < 3; ++j) {
     DecodePairs<double> one;
     one.push(j, j, 1.0);
-    const double rew = model.reward_decoder()->mlp().weighted_mse_naive(z, re.e, reward_target, one, nullptr, nullptr);
-    const double st = model.state_decoder()->mlp().weighted_mse_naive(z, se.e, s2, one, nullptr, nullptr);
+    const double rew = model.reward_decoder()->mlp().weighted_mse_naive(z, re.e, reward_target, one,
+                                                                        nullptr, nullptr);
+    const double st =
+        model.state_decoder()->mlp().weighted_mse_naive(z, se.e, s2, one, nullptr, nullptr);
     EXPECT_NEAR(err(j), 0.7 * rew + 1.3 * st, 1e-12) << j;
   }
 }

@@ -25,10 +25,11 @@ void collect(VariBad<float>& model, int meta_episodes, std::uint64_t seed) {
   for (int done = 0; done < meta_episodes;) {
     Matrix<double> a(2, kEnvs);
     for (Index i = 0; i < kEnvs; ++i)
-      a.col(i) << 0.8 * std::cos(heading(i)) + rng.uniform(-0.5, 0.5), 0.8 * std::sin(heading(i)) + rng.uniform(-0.5, 0.5);
+      a.col(i) << 0.8 * std::cos(heading(i)) + rng.uniform(-0.5, 0.5),
+          0.8 * std::sin(heading(i)) + rng.uniform(-0.5, 0.5);
     const env::VecStep s = venv.step(a);
-    model.buffer().insert(obs.cast<float>(), a.cast<float>(), s.rewards.cast<float>(), s.observations.cast<float>(),
-                          s.done, s.tasks.cast<float>());
+    model.buffer().insert(obs.cast<float>(), a.cast<float>(), s.rewards.cast<float>(),
+                          s.observations.cast<float>(), s.done, s.tasks.cast<float>());
     obs = s.next_observations;
     done += int(s.done.sum());
     for (Index i = 0; i < kEnvs; ++i)
@@ -38,7 +39,8 @@ void collect(VariBad<float>& model, int meta_episodes, std::uint64_t seed) {
 
 /// Mean squared reward error over all transitions of `batch`, decoding each trajectory with
 /// the mean of its belief after t steps (t = 0: the prior; t = -1: after the whole trajectory).
-double reward_error_given_belief(VariBad<float>& model, const TrajectoryBatch<float>& batch, Index t) {
+double reward_error_given_belief(VariBad<float>& model, const TrajectoryBatch<float>& batch,
+                                 Index t) {
   const Index B = batch.batch(), T = batch.steps();
   EncoderCache<float> cache;
   Belief<float> q;
@@ -53,7 +55,8 @@ double reward_error_given_belief(VariBad<float>& model, const TrajectoryBatch<fl
                                    ? Matrix<float>(batch.rewards / float(model.max_reward_seen()))
                                    : batch.rewards;
 
-  const RowVector<float> err = model.reward_decoder()->mlp().mse_per_pair(q.mean, emb.e, target, pairs);
+  const RowVector<float> err =
+      model.reward_decoder()->mlp().mse_per_pair(q.mean, emb.e, target, pairs);
   (void)T;
   return double(err.mean());
 }
@@ -90,8 +93,10 @@ TEST(VaeLearning, UpdatesCutTheRewardErrorAndThePosteriorBeatsThePrior) {
   }
   const double after = reward_error_given_belief(model, held_out, -1);
   const double prior = reward_error_given_belief(model, held_out, 0);
-  std::printf("reward error on held-out tasks: %.4f before training, %.4f after (prior: %.4f); "
-              "training reward loss %.4f -> %.4f\n", before, after, prior, first_loss, last_loss);
+  std::printf(
+      "reward error on held-out tasks: %.4f before training, %.4f after (prior: %.4f); "
+      "training reward loss %.4f -> %.4f\n",
+      before, after, prior, first_loss, last_loss);
   EXPECT_LT(after, before / 10);
   EXPECT_LT(last_loss, first_loss / 10);
   EXPECT_LT(after, 0.5 * prior);  // the belief carries what the rewards told about the goal

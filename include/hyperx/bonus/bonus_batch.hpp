@@ -15,12 +15,12 @@ namespace hyperx::bonus {
 template <class Scalar>
 struct BonusBatch {
   Index num_envs = 0;
-  Matrix<Scalar> prev_states;  ///< s_t
-  Matrix<Scalar> actions;      ///< a_t
-  Matrix<Scalar> rewards;      ///< r_{t+1}, 1 x TN
-  Matrix<Scalar> next_states;  ///< s_{t+1}
-  vae::Belief<Scalar> beliefs; ///< b_{t+1}
-  RowVector<double> done;      ///< 1 where the meta-episode ended with step t
+  Matrix<Scalar> prev_states;   ///< s_t
+  Matrix<Scalar> actions;       ///< a_t
+  Matrix<Scalar> rewards;       ///< r_{t+1}, 1 x TN
+  Matrix<Scalar> next_states;   ///< s_{t+1}
+  vae::Belief<Scalar> beliefs;  ///< b_{t+1}
+  RowVector<double> done;       ///< 1 where the meta-episode ended with step t
 
   [[nodiscard]] Index size() const { return next_states.cols(); }
   /// The belief as one vector per column: [mean; logvar].

@@ -17,11 +17,12 @@ namespace hyperx::bonus {
 /// A reward bonus over rollout batches: built from (config, dims, seed); `reward` gives the
 /// bonus of every step with its parts; `update(frames, model, rng)` trains or anneals it.
 template <class B, class Scalar>
-concept BonusModel = std::constructible_from<B, const BonusConfig&, const BonusDims&, std::uint64_t> &&
-                     requires(B b, const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
-                       { b.reward(batch, model, rng) } -> std::same_as<BonusValue<Scalar>>;
-                       b.update(1.0, model, rng);
-                     };
+concept BonusModel =
+    std::constructible_from<B, const BonusConfig&, const BonusDims&, std::uint64_t> &&
+    requires(B b, const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+  { b.reward(batch, model, rng) } -> std::same_as<BonusValue<Scalar>>;
+  b.update(1.0, model, rng);
+};
 
 /// No bonus (VariBAD).
 template <class Scalar>
@@ -54,11 +55,13 @@ class Normalised {
   [[nodiscard]] const RunningMeanStd& return_statistics() const { return rms_; }
 
   template <class Scalar>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model,
+                            Rng& rng) {
     BonusValue<Scalar> v = inner_.reward(batch, model, rng);
     const Index N = ret_.size();
-    detail::require(batch.size() % N == 0 && batch.done.size() == batch.size(), "Normalised: the batch has ",
-                    batch.size(), " steps and ", batch.done.size(), " done flags; expected a multiple of ", N);
+    detail::require(batch.size() % N == 0 && batch.done.size() == batch.size(),
+                    "Normalised: the batch has ", batch.size(), " steps and ", batch.done.size(),
+                    " done flags; expected a multiple of ", N);
     // R_i <- gamma R_i + b_i step by step, merging each step's N returns into the statistics.
     for (Index t = 0; t < batch.size() / N; ++t) {
       for (Index i = 0; i < N; ++i) ret_(i) = gamma_ * ret_(i) + double(v.total(t * N + i));
@@ -92,13 +95,17 @@ class Normalised {
 template <class... Bs>
 class Sum {
  public:
-  Sum(const BonusConfig& c, const BonusDims& d, std::uint64_t seed) : parts_(make(c, d, seed, std::index_sequence_for<Bs...>{})) {}
+  Sum(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
+      : parts_(make(c, d, seed, std::index_sequence_for<Bs...>{})) {}
 
   template <std::size_t I>
-  [[nodiscard]] auto& part() { return std::get<I>(parts_); }
+  [[nodiscard]] auto& part() {
+    return std::get<I>(parts_);
+  }
 
   template <class Scalar>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model,
+                            Rng& rng) {
     BonusValue<Scalar> out{RowVector<Scalar>::Zero(batch.size()), {}};
     std::apply(
         [&](auto&... b) {
@@ -121,7 +128,8 @@ class Sum {
 
  private:
   template <std::size_t... I>
-  static std::tuple<Bs...> make(const BonusConfig& c, const BonusDims& d, std::uint64_t seed, std::index_sequence<I...>) {
+  static std::tuple<Bs...> make(const BonusConfig& c, const BonusDims& d, std::uint64_t seed,
+                                std::index_sequence<I...>) {
     // Each part draws its random networks from its own stream of the seed.
     return std::tuple<Bs...>(Bs(c, d, Rng(seed).stream(I)())...);
   }
@@ -134,13 +142,16 @@ template <class Inner>
 class Annealed {
  public:
   Annealed(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
-      : inner_(c, d, seed), anneal_(c.anneal_exploration_bonus_weights), num_frames_(c.num_frames) {}
+      : inner_(c, d, seed),
+        anneal_(c.anneal_exploration_bonus_weights),
+        num_frames_(c.num_frames) {}
 
   [[nodiscard]] Inner& inner() { return inner_; }
   [[nodiscard]] double weight() const { return weight_; }
 
   template <class Scalar>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model,
+                            Rng& rng) {
     BonusValue<Scalar> v = inner_.reward(batch, model, rng);
     v.total *= Scalar(weight_);
     v.parts.emplace_back("annealed_total", v.total);

@@ -50,7 +50,8 @@ class Novelty {
 
   /// One predictor step on a batch drawn from the belief model's trajectory buffer.
   void update(double, vae::VariBad<Scalar>* model, Rng& rng) {
-    detail::require(model != nullptr, "Novelty(", name, ")::update: needs the belief model for its buffer");
+    detail::require(model != nullptr, "Novelty(", name,
+                    ")::update: needs the belief model for its buffer");
     const Index per_traj = std::max<Index>(1, Index(std::sqrt(double(config_.rpf_batch_size))));
     const Index trajs = std::max<Index>(1, config_.rpf_batch_size / per_traj);
     const auto batch = model->buffer().sample(trajs, rng);
@@ -63,7 +64,8 @@ class Novelty {
     for (Index b = 0; b < B; ++b) {
       const Index len = batch.lengths[std::size_t(b)];
       if (len == 0) continue;
-      for (Index k = 0; k < per_traj; ++k) steps.push_back(Index(rng.below(std::uint64_t(len))) * B + b);
+      for (Index k = 0; k < per_traj; ++k)
+        steps.push_back(Index(rng.below(std::uint64_t(len))) * B + b);
     }
     Matrix<Scalar> s(batch.next_obs.rows(), Index(steps.size())), bel(2 * L, Index(steps.size()));
     for (std::size_t j = 0; j < steps.size(); ++j) {
@@ -80,8 +82,8 @@ class Novelty {
     std::vector<Index> idx;
     if (c.state_expl_idx && !c.state_expl_idx->empty()) {
       for (Index i : *c.state_expl_idx)
-        detail::require(i >= 0 && i < d.state_dim, "BonusConfig.state_expl_idx: index ", i, " is outside [0, ",
-                        d.state_dim, ")");
+        detail::require(i >= 0 && i < d.state_dim, "BonusConfig.state_expl_idx: index ", i,
+                        " is outside [0, ", d.state_dim, ")");
       idx = *c.state_expl_idx;
     } else {
       for (Index i = 0; i < d.state_dim; ++i) idx.push_back(i);
@@ -94,7 +96,8 @@ class Novelty {
     if (What == NoveltyOf::State) return {s};
     return {d.belief_dim};
   }
-  [[nodiscard]] InputParts<Scalar> parts(const Matrix<Scalar>& states, const Matrix<Scalar>& beliefs) const {
+  [[nodiscard]] InputParts<Scalar> parts(const Matrix<Scalar>& states,
+                                         const Matrix<Scalar>& beliefs) const {
     Matrix<Scalar> s(Index(state_idx_.size()), states.cols());
     for (std::size_t r = 0; r < state_idx_.size(); ++r) s.row(Index(r)) = states.row(state_idx_[r]);
     if (What == NoveltyOf::HyperState) return {s, beliefs};
@@ -122,13 +125,15 @@ class VaeError {
  public:
   static constexpr const char* name = "vae_error";
   VaeError(const BonusConfig&, const BonusDims&, std::uint64_t) {}
-  [[nodiscard]] static double weight(const BonusConfig& c) { return c.weight_exploration_bonus_vae_error; }
+  [[nodiscard]] static double weight(const BonusConfig& c) {
+    return c.weight_exploration_bonus_vae_error;
+  }
 
   BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng&) {
     detail::require(model != nullptr, "VaeError::reward: needs the belief model");
     BonusValue<Scalar> v;
-    v.total = model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions, batch.rewards,
-                                          batch.next_states);
+    v.total = model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions,
+                                          batch.rewards, batch.next_states);
     v.parts.emplace_back("vae_error_raw", v.total);
     return v;
   }

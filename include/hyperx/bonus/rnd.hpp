@@ -38,7 +38,8 @@ class RndEnsemble {
     detail::require(!part_dims.empty(), "RndEnsemble: expected at least one input part");
     Index total = 0;
     for (std::size_t p = 0; p < part_dims.size(); ++p) {
-      detail::require(part_dims[p] > 0, "RndEnsemble: input part ", p, " has size ", part_dims[p], "; expected > 0");
+      detail::require(part_dims[p] > 0, "RndEnsemble: input part ", p, " has size ", part_dims[p],
+                      "; expected > 0");
       total += part_dims[p];
       rms_.emplace_back(part_dims[p]);
     }
@@ -46,9 +47,11 @@ class RndEnsemble {
     for (Index j = 0; j < c.rpf_ensemble_size; ++j) {
       Prior prior;
       {
-        typename nn::ParameterArena<Scalar>::GroupScope scope(*prior_arena_, "prior" + std::to_string(j));
+        typename nn::ParameterArena<Scalar>::GroupScope scope(*prior_arena_,
+                                                              "prior" + std::to_string(j));
         for (std::size_t p = 0; p < part_dims.size(); ++p)
-          prior.embed.emplace_back(*prior_arena_, "embed" + std::to_string(p), part_dims[p], c.rpf_embedding_dim, rng);
+          prior.embed.emplace_back(*prior_arena_, "embed" + std::to_string(p), part_dims[p],
+                                   c.rpf_embedding_dim, rng);
         std::vector<Index> widths{c.rpf_embedding_dim * Index(part_dims.size())};
         widths.insert(widths.end(), c.layers_rpf_prior.begin(), c.layers_rpf_prior.end());
         widths.push_back(c.rpf_output_dim);
@@ -58,7 +61,8 @@ class RndEnsemble {
       std::vector<Index> widths{total};
       widths.insert(widths.end(), c.layers_rpf_predictor.begin(), c.layers_rpf_predictor.end());
       widths.push_back(c.rpf_output_dim);
-      predictors_.emplace_back(*predictor_arena_, "predictor" + std::to_string(j), widths, nn::Activation::ReLU, rng);
+      predictors_.emplace_back(*predictor_arena_, "predictor" + std::to_string(j), widths,
+                               nn::Activation::ReLU, rng);
     }
     if (c.rpf_use_orthogonal_init)
       for (auto* arena : {prior_arena_.get(), predictor_arena_.get()})
@@ -79,7 +83,8 @@ class RndEnsemble {
   /// Updates the running std of each input part (used when rpf_norm_inputs).
   void update_normalisation(const InputParts<Scalar>& x) {
     check(x);
-    for (std::size_t p = 0; p < x.size(); ++p) rms_[p].update(x[p], RunningMeanStd::BatchVariance::Sample);
+    for (std::size_t p = 0; p < x.size(); ++p)
+      rms_[p].update(x[p], RunningMeanStd::BatchVariance::Sample);
   }
 
   /// e_j for every pair j (rows) and input (columns): mean over outputs of (f_j - g_j)^2.
@@ -88,7 +93,12 @@ class RndEnsemble {
     const Matrix<Scalar> cat = concat(x);
     Matrix<Scalar> e(ensemble_size(), cat.cols());
     for (Index j = 0; j < ensemble_size(); ++j)
-      e.row(j) = (prior(j, x) - predictors_[std::size_t(j)].forward(cat)).array().square().colwise().mean().matrix();
+      e.row(j) = (prior(j, x) - predictors_[std::size_t(j)].forward(cat))
+                     .array()
+                     .square()
+                     .colwise()
+                     .mean()
+                     .matrix();
     return e;
   }
 
@@ -99,7 +109,8 @@ class RndEnsemble {
     RowVector<Scalar> out = mean;
     if (ensemble_size() > 1 && config_.rpf_beta > 0) {
       const RowVector<Scalar> var =
-          ((e.rowwise() - mean).array().square().colwise().sum() / Scalar(ensemble_size() - 1)).matrix();
+          ((e.rowwise() - mean).array().square().colwise().sum() / Scalar(ensemble_size() - 1))
+              .matrix();
       out += Scalar(config_.rpf_beta) * var;
     }
     return (out.array() - Scalar(config_.rpf_aleatoric_noise)).max(Scalar(0)).matrix();
@@ -135,16 +146,19 @@ class RndEnsemble {
     const Prior& f = priors_[std::size_t(j)];
     const Index w = config_.rpf_embedding_dim;
     Matrix<Scalar> h(w * Index(x.size()), x.front().cols());
-    for (std::size_t p = 0; p < x.size(); ++p) h.middleRows(Index(p) * w, w) = f.embed[p].forward(x[p]);
+    for (std::size_t p = 0; p < x.size(); ++p)
+      h.middleRows(Index(p) * w, w) = f.embed[p].forward(x[p]);
     nn::activate(nn::Activation::ReLU, h);
     return f.mlp->forward(h);
   }
 
   void check(const InputParts<Scalar>& x) const {
-    detail::require(x.size() == dims_.size(), "RndEnsemble: expected ", dims_.size(), " input parts, got ", x.size());
+    detail::require(x.size() == dims_.size(), "RndEnsemble: expected ", dims_.size(),
+                    " input parts, got ", x.size());
     for (std::size_t p = 0; p < x.size(); ++p) {
       detail::require_rows("RndEnsemble: input part", x[p], dims_[p]);
-      detail::require(x[p].cols() == x.front().cols(), "RndEnsemble: input parts have different batch sizes");
+      detail::require(x[p].cols() == x.front().cols(),
+                      "RndEnsemble: input parts have different batch sizes");
     }
   }
 

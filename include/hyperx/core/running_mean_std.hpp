@@ -31,7 +31,8 @@ class RunningMeanStd {
 
   /// Merge a batch, one sample per column.
   template <class Derived>
-  void update(const Eigen::MatrixBase<Derived>& batch, BatchVariance kind = BatchVariance::Population) {
+  void update(const Eigen::MatrixBase<Derived>& batch,
+              BatchVariance kind = BatchVariance::Population) {
     detail::require_rows("RunningMeanStd::update: batch", batch, dim());
     detail::require(batch.cols() > 0, "RunningMeanStd::update: batch must have >= 1 column");
     detail::require_finite("RunningMeanStd::update: batch", batch);
@@ -39,7 +40,8 @@ class RunningMeanStd {
     const double n_b = static_cast<double>(x.cols());
     const Vector<double> mean_b = x.rowwise().mean();
     const double denominator = kind == BatchVariance::Sample && n_b > 1 ? n_b - 1 : n_b;
-    const Vector<double> var_b = (x.colwise() - mean_b).array().square().rowwise().sum() / denominator;
+    const Vector<double> var_b =
+        (x.colwise() - mean_b).array().square().rowwise().sum() / denominator;
     merge(mean_b, var_b, n_b);
   }
 

@@ -59,7 +59,8 @@ class Mlp {
   /// that was built in place); returns the output.
   const Matrix<Scalar>& forward_cached(MlpCache<Scalar>& cache) const {
     detail::require(!cache.a.empty() && cache.a[0].rows() == in_features(),
-                    "Mlp::forward_cached: cache.a[0] must hold the input (", in_features(), " rows)");
+                    "Mlp::forward_cached: cache.a[0] must hold the input (", in_features(),
+                    " rows)");
     cache.a.resize(layers_.size() + 1);
     for (std::size_t l = 0; l < layers_.size(); ++l) {
       layers_[l].forward(cache.a[l], cache.a[l + 1]);

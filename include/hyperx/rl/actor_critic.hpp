@@ -33,7 +33,7 @@ struct PolicyConfig {
   PolicyInputSpec belief{};  ///< an exact belief (belief oracle)
   PolicyInputSpec task{};    ///< the task itself (upper bound, oracle)
   std::vector<Index> layers{128, 128, 128};
-  Index action_dim = 0;   ///< Box dimension, or the number of actions when `discrete`
+  Index action_dim = 0;  ///< Box dimension, or the number of actions when `discrete`
   bool discrete = false;
   double init_std = 1.0;  ///< initial standard deviation of the Gaussian head
   double min_std = 1e-6;
@@ -44,7 +44,8 @@ struct PolicyConfig {
         {{"state", &state}, {"latent", &latent}, {"belief", &belief}, {"task", &task}}};
     Index total = 0;
     for (const auto& [name, spec] : inputs) {
-      detail::require(spec->dim >= 0, "PolicyConfig.", name, ".dim: expected >= 0, got ", spec->dim);
+      detail::require(spec->dim >= 0, "PolicyConfig.", name, ".dim: expected >= 0, got ",
+                      spec->dim);
       if (spec->embedding_dim)
         detail::require(*spec->embedding_dim > 0, "PolicyConfig.", name,
                         ".embedding_dim: expected a positive width, got ", *spec->embedding_dim);
@@ -53,8 +54,10 @@ struct PolicyConfig {
     detail::require(total > 0, "PolicyConfig: the policy gets no input (every input dim is 0)");
     detail::require(!layers.empty(), "PolicyConfig.layers: expected at least one hidden layer");
     for (std::size_t i = 0; i < layers.size(); ++i)
-      detail::require(layers[i] > 0, "PolicyConfig.layers[", i, "]: expected a positive width, got ", layers[i]);
-    detail::require(action_dim > 0, "PolicyConfig.action_dim: expected a positive value, got ", action_dim);
+      detail::require(layers[i] > 0, "PolicyConfig.layers[", i,
+                      "]: expected a positive width, got ", layers[i]);
+    detail::require(action_dim > 0, "PolicyConfig.action_dim: expected a positive value, got ",
+                    action_dim);
     detail::require(init_std > 0, "PolicyConfig.init_std: expected > 0, got ", init_std);
     detail::require(min_std >= 0, "PolicyConfig.min_std: expected >= 0, got ", min_std);
   }
@@ -91,7 +94,7 @@ struct ActorCriticCache {
   std::array<Matrix<Scalar>, 4> normalised, embedded;
   Matrix<Scalar> features;
   nn::MlpCache<Scalar> actor, critic;
-  Matrix<Scalar> dist;   ///< Gaussian mean (after the optional tanh) or logits, A x n
+  Matrix<Scalar> dist;  ///< Gaussian mean (after the optional tanh) or logits, A x n
   RowVector<Scalar> value;
 };
 
@@ -101,14 +104,16 @@ class ActorCritic {
   static constexpr double tanh_gain = 5.0 / 3.0;  ///< torch.nn.init.calculate_gain("tanh")
 
   ActorCritic(const PolicyConfig& config, Rng& rng)
-      : config_((config.validate(), config)), arena_(std::make_unique<nn::ParameterArena<Scalar>>()) {
+      : config_((config.validate(), config)),
+        arena_(std::make_unique<nn::ParameterArena<Scalar>>()) {
     auto& arena = *arena_;
     Index width = 0;
     for (std::size_t i = 0; i < 4; ++i) {
       const PolicyInputSpec& spec = *specs()[i];
       rms_[i].emplace(std::max<Index>(spec.dim, 1));
       if (spec.dim > 0 && spec.embedding_dim) {
-        embed_[i].emplace(arena, std::string(names[i]) + "_embed", spec.dim, *spec.embedding_dim, rng);
+        embed_[i].emplace(arena, std::string(names[i]) + "_embed", spec.dim, *spec.embedding_dim,
+                          rng);
         width += *spec.embedding_dim;
       } else {
         width += spec.dim;
@@ -124,7 +129,8 @@ class ActorCritic {
         nn::init::normc(mlp->layer(l).weight(), tanh_gain, rng);
         nn::init::constant(mlp->layer(l).bias(), 0.0);
       }
-    value_head_.emplace(arena, "critic_linear", config_.layers.back(), 1, rng);  // torch default init
+    value_head_.emplace(arena, "critic_linear", config_.layers.back(), 1,
+                        rng);  // torch default init
     head_.emplace(arena, "dist_head", config_.layers.back(), config_.action_dim, rng);
     if (config_.discrete) {
       nn::init::orthogonal(head_->weight(), 0.01, rng);
@@ -137,7 +143,9 @@ class ActorCritic {
 
   [[nodiscard]] const PolicyConfig& config() const { return config_; }
   [[nodiscard]] nn::ParameterArena<Scalar>& parameters() { return *arena_; }
-  [[nodiscard]] const RunningMeanStd& normaliser(std::size_t input) const { return *rms_.at(input); }
+  [[nodiscard]] const RunningMeanStd& normaliser(std::size_t input) const {
+    return *rms_.at(input);
+  }
   [[nodiscard]] RunningMeanStd& normaliser(std::size_t input) { return *rms_.at(input); }
   /// Rows of an action matrix: the Box dimension, or 1 (the action index) for Discrete.
   [[nodiscard]] Index action_rows() const { return config_.discrete ? 1 : config_.action_dim; }
@@ -187,7 +195,8 @@ class ActorCritic {
   };
 
   /// Samples (or, deterministic, takes the mean / most likely) actions for a batch.
-  [[nodiscard]] Action act(const PolicyInput<Scalar>& in, Rng& rng, bool deterministic = false) const {
+  [[nodiscard]] Action act(const PolicyInput<Scalar>& in, Rng& rng,
+                           bool deterministic = false) const {
     ActorCriticCache<Scalar> c;
     forward(in, c);
     Action out;
@@ -217,7 +226,8 @@ class ActorCritic {
   };
 
   /// Values, log pi(a | s) and entropies of given actions (PPO's evaluate_actions).
-  Evaluation evaluate(const PolicyInput<Scalar>& in, const Matrix<Scalar>& actions, ActorCriticCache<Scalar>& c) const {
+  Evaluation evaluate(const PolicyInput<Scalar>& in, const Matrix<Scalar>& actions,
+                      ActorCriticCache<Scalar>& c) const {
     forward(in, c);
     detail::require_shape("ActorCritic::evaluate: actions", actions, action_rows(), in.samples());
     Evaluation e;
@@ -238,8 +248,9 @@ class ActorCritic {
   /// and the entropies of the last `evaluate`; accumulates every parameter's gradient and,
   /// when `dinput` is not null, sets dL/d(input) for each given input (the latent's is what an
   /// encoder trained through the RL loss needs).
-  void backward(const Matrix<Scalar>& actions, const RowVector<Scalar>& dvalue, const RowVector<Scalar>& dlogp,
-                const RowVector<Scalar>& dentropy, ActorCriticCache<Scalar>& c, PolicyInput<Scalar>* dinput = nullptr) {
+  void backward(const Matrix<Scalar>& actions, const RowVector<Scalar>& dvalue,
+                const RowVector<Scalar>& dlogp, const RowVector<Scalar>& dentropy,
+                ActorCriticCache<Scalar>& c, PolicyInput<Scalar>* dinput = nullptr) {
     const Index n = c.features.cols();
     detail::require(dvalue.size() == n && dlogp.size() == n && dentropy.size() == n,
                     "ActorCritic::backward: expected ", n, " gradients per term");
@@ -294,7 +305,8 @@ class ActorCritic {
   }
   static std::vector<Index> indices(const Matrix<Scalar>& actions) {
     std::vector<Index> a(static_cast<std::size_t>(actions.cols()));
-    for (Index j = 0; j < actions.cols(); ++j) a[std::size_t(j)] = static_cast<Index>(actions(0, j));
+    for (Index j = 0; j < actions.cols(); ++j)
+      a[std::size_t(j)] = static_cast<Index>(actions(0, j));
     return a;
   }
   /// (x - mean) / sqrt(var + 1e-8), leaving entries with zero variance unscaled (the reference).

@@ -16,9 +16,9 @@ namespace hyperx::rl {
 
 /// The reference's PPO options; defaults as its Treasure Mountain configuration.
 struct PpoConfig {
-  double lr = 7e-4;            ///< lr_policy
-  double eps = 1e-8;           ///< Adam epsilon
-  double clip_param = 0.05;    ///< ppo_clip_param: ratio and value clipping
+  double lr = 7e-4;          ///< lr_policy
+  double eps = 1e-8;         ///< Adam epsilon
+  double clip_param = 0.05;  ///< ppo_clip_param: ratio and value clipping
   double value_loss_coef = 0.5;
   double entropy_coef = 0.001;  ///< policy_entropy_coef
   double max_grad_norm = 0.5;
@@ -28,14 +28,19 @@ struct PpoConfig {
   long long total_updates = 1;  ///< updates in the whole run (for anneal_lr)
 
   void validate() const {
-    detail::require(lr > 0 && std::isfinite(lr), "PpoConfig.lr: expected a positive value, got ", lr);
+    detail::require(lr > 0 && std::isfinite(lr), "PpoConfig.lr: expected a positive value, got ",
+                    lr);
     detail::require(clip_param > 0, "PpoConfig.clip_param: expected > 0, got ", clip_param);
-    detail::require(value_loss_coef >= 0, "PpoConfig.value_loss_coef: expected >= 0, got ", value_loss_coef);
+    detail::require(value_loss_coef >= 0, "PpoConfig.value_loss_coef: expected >= 0, got ",
+                    value_loss_coef);
     detail::require(entropy_coef >= 0, "PpoConfig.entropy_coef: expected >= 0, got ", entropy_coef);
-    detail::require(max_grad_norm > 0, "PpoConfig.max_grad_norm: expected > 0, got ", max_grad_norm);
+    detail::require(max_grad_norm > 0, "PpoConfig.max_grad_norm: expected > 0, got ",
+                    max_grad_norm);
     detail::require(num_epochs > 0, "PpoConfig.num_epochs: expected > 0, got ", num_epochs);
-    detail::require(num_minibatch > 0, "PpoConfig.num_minibatch: expected > 0, got ", num_minibatch);
-    detail::require(total_updates > 0, "PpoConfig.total_updates: expected > 0, got ", total_updates);
+    detail::require(num_minibatch > 0, "PpoConfig.num_minibatch: expected > 0, got ",
+                    num_minibatch);
+    detail::require(total_updates > 0, "PpoConfig.total_updates: expected > 0, got ",
+                    total_updates);
   }
 };
 
@@ -49,7 +54,8 @@ struct PpoStats {
 };
 
 /// The PPO loss of one minibatch of m samples and its per-sample gradients:
-///   L = value_loss_coef * 1/2 mean max(l(V), l(V_clip)) - mean min(rho A, clip(rho) A) - c_H mean H,
+///   L = value_loss_coef * 1/2 mean max(l(V), l(V_clip)) - mean min(rho A, clip(rho) A) - c_H mean
+///   H,
 /// l = smooth-L1 to the return, V_clip = V_old + clip(V - V_old, -eps, eps), rho = exp(log pi -
 /// log pi_old). Where the two branches of a min/max tie, the gradient is split evenly (torch).
 template <class Scalar>
@@ -57,15 +63,18 @@ struct PpoLoss {
   double value_loss = 0, action_loss = 0, entropy = 0, total = 0, approx_kl = 0, clip_fraction = 0;
   RowVector<Scalar> dvalue, dlogp, dentropy;
 
-  PpoLoss(const RowVector<Scalar>& values, const RowVector<Scalar>& log_probs, const RowVector<Scalar>& entropies,
-          const RowVector<Scalar>& old_values, const RowVector<Scalar>& old_log_probs, const RowVector<Scalar>& returns,
+  PpoLoss(const RowVector<Scalar>& values, const RowVector<Scalar>& log_probs,
+          const RowVector<Scalar>& entropies, const RowVector<Scalar>& old_values,
+          const RowVector<Scalar>& old_log_probs, const RowVector<Scalar>& returns,
           const RowVector<Scalar>& advantages, const PpoConfig& c) {
     const Index m = values.size();
     const Scalar eps = Scalar(c.clip_param), inv_m = Scalar(1) / Scalar(m);
     dvalue.resize(m);
     dlogp.resize(m);
     dentropy.setConstant(m, -Scalar(c.entropy_coef) * inv_m);
-    const auto smooth_l1 = [](Scalar d) { return std::abs(d) < Scalar(1) ? Scalar(0.5) * d * d : std::abs(d) - Scalar(0.5); };
+    const auto smooth_l1 = [](Scalar d) {
+      return std::abs(d) < Scalar(1) ? Scalar(0.5) * d * d : std::abs(d) - Scalar(0.5);
+    };
     const auto smooth_l1_grad = [](Scalar d) { return std::clamp(d, Scalar(-1), Scalar(1)); };
     for (Index j = 0; j < m; ++j) {
       // Policy: -min(rho A, clip(rho, 1 - eps, 1 + eps) A).
@@ -73,8 +82,11 @@ struct PpoLoss {
       const Scalar a = advantages(j);
       const Scalar clipped = std::clamp(ratio, Scalar(1) - eps, Scalar(1) + eps);
       const Scalar s1 = ratio * a, s2 = clipped * a;
-      const Scalar inside = (ratio >= Scalar(1) - eps && ratio <= Scalar(1) + eps) ? Scalar(1) : Scalar(0);
-      const Scalar dmin = s1 < s2 ? a : s2 < s1 ? a * inside : Scalar(0.5) * (a + a * inside);  // d min / d rho
+      const Scalar inside =
+          (ratio >= Scalar(1) - eps && ratio <= Scalar(1) + eps) ? Scalar(1) : Scalar(0);
+      const Scalar dmin = s1 < s2   ? a
+                          : s2 < s1 ? a * inside
+                                    : Scalar(0.5) * (a + a * inside);  // d min / d rho
       action_loss -= double(std::min(s1, s2)) / double(m);
       dlogp(j) = -inv_m * dmin * ratio;
       approx_kl += double(old_log_probs(j) - log_probs(j)) / double(m);
@@ -84,7 +96,8 @@ struct PpoLoss {
       const Scalar vclip = old_values(j) + std::clamp(dv, -eps, eps);
       const Scalar l1 = smooth_l1(values(j) - returns(j)), l2 = smooth_l1(vclip - returns(j));
       const Scalar g1 = smooth_l1_grad(values(j) - returns(j));
-      const Scalar g2 = smooth_l1_grad(vclip - returns(j)) * ((dv >= -eps && dv <= eps) ? Scalar(1) : Scalar(0));
+      const Scalar g2 =
+          smooth_l1_grad(vclip - returns(j)) * ((dv >= -eps && dv <= eps) ? Scalar(1) : Scalar(0));
       const Scalar dmax = l1 > l2 ? g1 : l2 > l1 ? g2 : Scalar(0.5) * (g1 + g2);
       value_loss += 0.5 * double(std::max(l1, l2)) / double(m);
       dvalue(j) = Scalar(c.value_loss_coef) * Scalar(0.5) * inv_m * dmax;
@@ -122,11 +135,13 @@ class Ppo {
     // A = R - V, normalised by its mean and (unbiased) std + 1e-5.
     RowVector<Scalar> adv = storage.returns.head(n) - storage.values.head(n);
     const Scalar mean = adv.mean();
-    const Scalar stddev = n > 1 ? std::sqrt((adv.array() - mean).square().sum() / Scalar(n - 1)) : Scalar(0);
+    const Scalar stddev =
+        n > 1 ? std::sqrt((adv.array() - mean).square().sum() / Scalar(n - 1)) : Scalar(0);
     adv = ((adv.array() - mean) / (stddev + Scalar(1e-5))).matrix();
     policy_.update_normalisers(inputs);
     ActorCriticCache<Scalar> cache;
-    const RowVector<Scalar> old_log_probs = policy_.evaluate(inputs, storage.actions, cache).log_probs;
+    const RowVector<Scalar> old_log_probs =
+        policy_.evaluate(inputs, storage.actions, cache).log_probs;
 
     PpoStats stats;
     stats.lr = adam_.learning_rate();
@@ -138,12 +153,15 @@ class Ppo {
         const Matrix<Scalar> act = gather(storage.actions, mb);
         const auto ev = policy_.evaluate(in, act, cache);
         const PpoLoss<Scalar> loss(ev.values, ev.log_probs, ev.entropy, gather(storage.values, mb),
-                                   gather(old_log_probs, mb), gather(storage.returns, mb), gather(adv, mb), config_);
+                                   gather(old_log_probs, mb), gather(storage.returns, mb),
+                                   gather(adv, mb), config_);
         arena.zero_grad();
         PolicyInput<Scalar> dinput;
-        policy_.backward(act, loss.dvalue, loss.dlogp, loss.dentropy, cache, hook ? &dinput : nullptr);
+        policy_.backward(act, loss.dvalue, loss.dlogp, loss.dentropy, cache,
+                         hook ? &dinput : nullptr);
         if (hook) hook(mb, dinput.latent);
-        stats.grad_norm += double(optim::clip_grad_norm(arena.grads(), config_.max_grad_norm)) / double(steps);
+        stats.grad_norm +=
+            double(optim::clip_grad_norm(arena.grads(), config_.max_grad_norm)) / double(steps);
         adam_.step(arena.values(), arena.grads());
         stats.value_loss += loss.value_loss / double(steps);
         stats.action_loss += loss.action_loss / double(steps);

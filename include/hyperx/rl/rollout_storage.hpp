@@ -49,11 +49,12 @@ class RolloutStorage {
 
   /// Stores one step for all environments: the action taken, its log-prob and value, the
   /// rewards, and the inputs, masks and bad masks of the next step.
-  void insert(const PolicyInput<Scalar>& next_inputs, const Matrix<Scalar>& action, const RowVector<Scalar>& log_prob,
-              const RowVector<Scalar>& value, const RowVector<Scalar>& reward_raw,
-              const RowVector<Scalar>& reward_normalised, const RowVector<Scalar>& mask,
-              const RowVector<Scalar>& bad_mask) {
-    detail::require(step_ < T_, "RolloutStorage::insert: the storage is full (", T_, " steps); call after_update");
+  void insert(const PolicyInput<Scalar>& next_inputs, const Matrix<Scalar>& action,
+              const RowVector<Scalar>& log_prob, const RowVector<Scalar>& value,
+              const RowVector<Scalar>& reward_raw, const RowVector<Scalar>& reward_normalised,
+              const RowVector<Scalar>& mask, const RowVector<Scalar>& bad_mask) {
+    detail::require(step_ < T_, "RolloutStorage::insert: the storage is full (", T_,
+                    " steps); call after_update");
     detail::require_shape("RolloutStorage::insert: actions", action, actions.rows(), N_);
     const Index c = step_ * N_;
     actions.middleCols(c, N_) = action;
@@ -83,9 +84,10 @@ class RolloutStorage {
   /// With proper time limits A_t is zeroed where the step was cut by a time limit
   /// (bad_masks(t + 1) = 0), so R_t = V_t there: the return bootstraps through the cut instead
   /// of treating it as an end (the reference, after ikostrikov's PPO).
-  void compute_returns(const RowVector<Scalar>& next_value, const RowVector<Scalar>& rewards, double gamma,
-                       double lambda, bool use_proper_time_limits) {
-    detail::require(step_ == T_, "RolloutStorage::compute_returns: the rollout has ", step_, " of ", T_, " steps");
+  void compute_returns(const RowVector<Scalar>& next_value, const RowVector<Scalar>& rewards,
+                       double gamma, double lambda, bool use_proper_time_limits) {
+    detail::require(step_ == T_, "RolloutStorage::compute_returns: the rollout has ", step_, " of ",
+                    T_, " steps");
     detail::require_shape("RolloutStorage::compute_returns: next_value", next_value, 1, N_);
     detail::require_shape("RolloutStorage::compute_returns: rewards", rewards, 1, T_ * N_);
     values.segment(T_ * N_, N_) = next_value;
@@ -106,11 +108,13 @@ class RolloutStorage {
   /// (the remainder dropped, as torch's BatchSampler with drop_last).
   [[nodiscard]] std::vector<std::vector<Index>> minibatches(Index num_minibatch, Rng& rng) const {
     const Index n = T_ * N_;
-    detail::require(num_minibatch > 0 && num_minibatch <= n, "RolloutStorage::minibatches: expected 1..", n,
-                    " minibatches, got ", num_minibatch);
+    detail::require(num_minibatch > 0 && num_minibatch <= n,
+                    "RolloutStorage::minibatches: expected 1..", n, " minibatches, got ",
+                    num_minibatch);
     std::vector<Index> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), Index(0));
-    for (Index k = n - 1; k > 0; --k) std::swap(order[std::size_t(k)], order[std::size_t(rng.below(std::uint64_t(k + 1)))]);
+    for (Index k = n - 1; k > 0; --k)
+      std::swap(order[std::size_t(k)], order[std::size_t(rng.below(std::uint64_t(k + 1)))]);
     const Index size = n / num_minibatch;
     std::vector<std::vector<Index>> out;
     for (Index b = 0; b < num_minibatch; ++b)
@@ -131,8 +135,8 @@ class RolloutStorage {
     return out;
   }
 
-  PolicyInput<Scalar> inputs;  ///< (T+1) N columns
-  Matrix<Scalar> actions;      ///< T N
+  PolicyInput<Scalar> inputs;                                    ///< (T+1) N columns
+  Matrix<Scalar> actions;                                        ///< T N
   RowVector<Scalar> rewards_raw, rewards_normalised, log_probs;  ///< T N
   RowVector<Scalar> values, returns, masks, bad_masks;           ///< (T+1) N
 
@@ -140,7 +144,8 @@ class RolloutStorage {
   void write_inputs(Index t, const PolicyInput<Scalar>& in) {
     const auto put = [&](Matrix<Scalar>& m, const Matrix<Scalar>& x, const char* name) {
       if (m.size() == 0) return;
-      detail::require_shape((std::string("RolloutStorage: input ") + name).c_str(), x, m.rows(), N_);
+      detail::require_shape((std::string("RolloutStorage: input ") + name).c_str(), x, m.rows(),
+                            N_);
       m.middleCols(t * N_, N_) = x;
     };
     put(inputs.state, in.state, "state");

@@ -58,8 +58,8 @@ struct VaeConfig {
   double kl_weight = 1.0;
   /// Divide reward targets by the largest absolute reward seen so far (at least 1).
   bool normalise_rew_targets = true;
-  bool vae_avg_elbo_terms = true;            ///< average (else sum) over ELBO terms t
-  bool vae_avg_reconstruction_terms = false; ///< average (else sum) over decoded transitions
+  bool vae_avg_elbo_terms = true;                ///< average (else sum) over ELBO terms t
+  bool vae_avg_reconstruction_terms = false;     ///< average (else sum) over decoded transitions
   std::optional<Index> vae_subsample_elbos{};    ///< ELBO terms drawn per trajectory
   std::optional<Index> vae_subsample_decodes{};  ///< transitions drawn per ELBO term
   Reduction kl_over_trajectories = Reduction::Sum;
@@ -80,8 +80,8 @@ struct VaeConfig {
     };
     const auto layers = [](const char* field, const std::vector<Index>& widths) {
       for (std::size_t i = 0; i < widths.size(); ++i)
-        detail::require(widths[i] > 0, "VaeConfig.", field, "[", i, "]: expected a positive width, got ",
-                        widths[i]);
+        detail::require(widths[i] > 0, "VaeConfig.", field, "[", i,
+                        "]: expected a positive width, got ", widths[i]);
     };
     const auto coeff = [](const char* field, double v) {
       detail::require(v >= 0 && std::isfinite(v), "VaeConfig.", field,
@@ -105,10 +105,12 @@ struct VaeConfig {
     if (decode_reward || decode_state)
       positive("state_embedding_size (the decoders embed states)", state_embedding_size);
     if (decode_reward && input_action)
-      positive("action_embedding_size (the reward decoder has input_action)", action_embedding_size);
+      positive("action_embedding_size (the reward decoder has input_action)",
+               action_embedding_size);
     if (decode_state)
       positive("action_embedding_size (the state decoder embeds actions)", action_embedding_size);
-    if (decode_task && task_pred_type == TaskPrediction::Description) positive("task_dim", task_dim);
+    if (decode_task && task_pred_type == TaskPrediction::Description)
+      positive("task_dim", task_dim);
     if (decode_task && task_pred_type == TaskPrediction::Id) positive("num_tasks", num_tasks);
     coeff("rew_loss_coeff", rew_loss_coeff);
     coeff("state_loss_coeff", state_loss_coeff);
@@ -116,8 +118,8 @@ struct VaeConfig {
     coeff("kl_weight", kl_weight);
     if (vae_subsample_elbos) positive("vae_subsample_elbos", *vae_subsample_elbos);
     if (vae_subsample_decodes) positive("vae_subsample_decodes", *vae_subsample_decodes);
-    detail::require(lr_vae > 0 && std::isfinite(lr_vae), "VaeConfig.lr_vae: expected a positive value, got ",
-                    lr_vae);
+    detail::require(lr_vae > 0 && std::isfinite(lr_vae),
+                    "VaeConfig.lr_vae: expected a positive value, got ", lr_vae);
     positive("vae_batch_num_trajs", vae_batch_num_trajs);
     positive("size_vae_buffer", size_vae_buffer);
   }

@@ -21,12 +21,12 @@ namespace hyperx::vae {
 /// the reference sums KL and task terms, `Reduction`).
 template <class Scalar>
 struct ElboPlan {
-  std::vector<Index> elbo_col;     ///< column t * B + b of the beliefs b_0..b_T
-  std::vector<Index> elbo_t;       ///< t of that term
-  std::vector<Index> elbo_traj;    ///< b of that term
-  std::vector<Scalar> kl_weight;   ///< weight of KL(q_t || q_{t-1}) (also used for the task loss)
+  std::vector<Index> elbo_col;    ///< column t * B + b of the beliefs b_0..b_T
+  std::vector<Index> elbo_t;      ///< t of that term
+  std::vector<Index> elbo_traj;   ///< b of that term
+  std::vector<Scalar> kl_weight;  ///< weight of KL(q_t || q_{t-1}) (also used for the task loss)
   std::vector<Scalar> task_weight;
-  DecodePairs<Scalar> decodes;     ///< (belief column, transition column k * B + b, weight)
+  DecodePairs<Scalar> decodes;  ///< (belief column, transition column k * B + b, weight)
 
   /// Builds the plan for trajectories of the given lengths in a batch of T steps.
   /// Subsampling (vae_subsample_elbos / _decodes) draws from `rng` as the reference does:
@@ -36,15 +36,18 @@ struct ElboPlan {
   static ElboPlan build(const std::vector<Index>& lengths, Index T, const VaeConfig& c, Rng& rng) {
     const Index B = Index(lengths.size());
     detail::require(B > 0, "ElboPlan: expected at least one trajectory");
-    const bool equal = std::adjacent_find(lengths.begin(), lengths.end(), std::not_equal_to<>()) == lengths.end();
+    const bool equal =
+        std::adjacent_find(lengths.begin(), lengths.end(), std::not_equal_to<>()) == lengths.end();
     ElboPlan p;
     const Scalar per_traj_rec = Scalar(1) / Scalar(B);
-    const Scalar per_traj_kl = c.kl_over_trajectories == Reduction::Mean ? Scalar(1) / Scalar(B) : Scalar(1);
+    const Scalar per_traj_kl =
+        c.kl_over_trajectories == Reduction::Mean ? Scalar(1) / Scalar(B) : Scalar(1);
     const Scalar per_traj_task =
         c.task_loss_over_trajectories == Reduction::Mean ? Scalar(1) / Scalar(B) : Scalar(1);
     for (Index b = 0; b < B; ++b) {
       const Index L = lengths[std::size_t(b)];
-      detail::require(L >= 0 && L <= T, "ElboPlan: lengths[", b, "] = ", L, " is outside [0, ", T, "]");
+      detail::require(L >= 0 && L <= T, "ElboPlan: lengths[", b, "] = ", L, " is outside [0, ", T,
+                      "]");
       // ELBO terms of this trajectory.
       std::vector<Index> terms;
       if (c.vae_subsample_elbos) {
@@ -55,7 +58,8 @@ struct ElboPlan {
           std::vector<Index> all(static_cast<std::size_t>(L + 1));
           std::iota(all.begin(), all.end(), Index(0));
           for (Index i = 0; i < n; ++i)
-            std::swap(all[std::size_t(i)], all[std::size_t(i + Index(rng.below(std::uint64_t(L + 1 - i))))]);
+            std::swap(all[std::size_t(i)],
+                      all[std::size_t(i + Index(rng.below(std::uint64_t(L + 1 - i))))]);
           terms.assign(all.begin(), all.begin() + n);
         }
       } else {
@@ -73,10 +77,13 @@ struct ElboPlan {
         if (L == 0) continue;  // nothing to decode
         if (c.vae_subsample_decodes) {
           const Index n = *c.vae_subsample_decodes;
-          const Scalar w = w_elbo * per_traj_rec * (c.vae_avg_reconstruction_terms ? Scalar(1) / Scalar(n) : Scalar(1));
-          for (Index i = 0; i < n; ++i) p.decodes.push(col, Index(rng.below(std::uint64_t(L))) * B + b, w);
+          const Scalar w = w_elbo * per_traj_rec *
+                           (c.vae_avg_reconstruction_terms ? Scalar(1) / Scalar(n) : Scalar(1));
+          for (Index i = 0; i < n; ++i)
+            p.decodes.push(col, Index(rng.below(std::uint64_t(L))) * B + b, w);
         } else {
-          const Scalar w = w_elbo * per_traj_rec * (c.vae_avg_reconstruction_terms ? Scalar(1) / Scalar(L) : Scalar(1));
+          const Scalar w = w_elbo * per_traj_rec *
+                           (c.vae_avg_reconstruction_terms ? Scalar(1) / Scalar(L) : Scalar(1));
           for (Index k = 0; k < L; ++k) p.decodes.push(col, k * B + b, w);
         }
       }

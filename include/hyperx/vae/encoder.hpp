@@ -26,13 +26,13 @@ struct EncoderCache {
   Index steps = 0, batch = 0;
   Matrix<Scalar> actions, states, rewards;  ///< inputs (actions after the optional tanh)
   Matrix<Scalar> ea, es, er;                ///< embeddings
-  Matrix<Scalar> x;                         ///< concatenated embeddings (the GRU input, if no layers before)
+  Matrix<Scalar> x;  ///< concatenated embeddings (the GRU input, if no layers before)
   nn::MlpCache<Scalar> before;
-  Matrix<Scalar> gru_in;                    ///< GRU input
+  Matrix<Scalar> gru_in;  ///< GRU input
   nn::GruCache<Scalar> gru;
-  Matrix<Scalar> h;                         ///< H x (T+1)B: zero state for the prior, then h_1..h_T
+  Matrix<Scalar> h;  ///< H x (T+1)B: zero state for the prior, then h_1..h_T
   nn::MlpCache<Scalar> after;
-  Matrix<Scalar> head_in;                   ///< heads' input ((T+1)B columns)
+  Matrix<Scalar> head_in;  ///< heads' input ((T+1)B columns)
 };
 
 template <class Scalar>
@@ -48,9 +48,12 @@ class RnnEncoder {
         embed_state_(arena, "state_embed", c.state_dim, c.state_embedding_size, rng),
         embed_reward_(arena, "reward_embed", 1, c.reward_embedding_size, rng),
         before_(make_stack(arena, "before_gru", input_width(c), c.encoder_layers_before_gru, rng)),
-        gru_(arena, "gru", c.encoder_layers_before_gru.empty() ? input_width(c) : c.encoder_layers_before_gru.back(),
+        gru_(arena, "gru",
+             c.encoder_layers_before_gru.empty() ? input_width(c)
+                                                 : c.encoder_layers_before_gru.back(),
              c.encoder_gru_hidden_size, rng),
-        after_(make_stack(arena, "after_gru", c.encoder_gru_hidden_size, c.encoder_layers_after_gru, rng)),
+        after_(make_stack(arena, "after_gru", c.encoder_gru_hidden_size, c.encoder_layers_after_gru,
+                          rng)),
         mu_(arena, "mu", head_width(c), c.latent_dim, rng),
         logvar_(arena, "logvar", head_width(c), c.latent_dim, rng) {
     scope_.reset();  // every encoder tensor was registered inside the "encoder" group
@@ -73,8 +76,8 @@ class RnnEncoder {
   }
 
   /// One step for acting: b_t from (a_{t-1}, s_t, r_t) and the hidden state (H x n, updated).
-  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states, const MatrixRef<Scalar>& rewards,
-            Matrix<Scalar>& hidden, Belief<Scalar>& out) const {
+  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+            const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief<Scalar>& out) const {
     EncoderCache<Scalar> c;
     embed(actions, states, rewards, c);
     gru_.step(c.gru_in, hidden);
@@ -83,8 +86,8 @@ class RnnEncoder {
 
   /// Zeroes the hidden state of the environments whose task changed (done(i) != 0).
   static void reset_where(Matrix<Scalar>& hidden, const Eigen::Ref<const RowVector<double>>& done) {
-    detail::require(done.size() == hidden.cols(), "RnnEncoder::reset_where: expected ", hidden.cols(),
-                    " done flags, got ", done.size());
+    detail::require(done.size() == hidden.cols(), "RnnEncoder::reset_where: expected ",
+                    hidden.cols(), " done flags, got ", done.size());
     for (Index i = 0; i < hidden.cols(); ++i)
       if (done(i) != 0) hidden.col(i).setZero();
   }
@@ -93,7 +96,8 @@ class RnnEncoder {
   /// r_{t+1})) from the prior: `out` gets the beliefs b_0..b_T, (T+1)B columns, b_0 the prior;
   /// `c.h` holds the hidden states of the same columns.
   void encode(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
-              const MatrixRef<Scalar>& rewards, Index B, EncoderCache<Scalar>& c, Belief<Scalar>& out) const {
+              const MatrixRef<Scalar>& rewards, Index B, EncoderCache<Scalar>& c,
+              Belief<Scalar>& out) const {
     detail::require(B > 0 && rewards.cols() % B == 0 && rewards.cols() > 0,
                     "RnnEncoder::encode: expected T * ", B, " > 0 columns, got ", rewards.cols());
     const Index T = rewards.cols() / B;
@@ -110,7 +114,8 @@ class RnnEncoder {
 
   /// Backward from dL/dmean and dL/dlogvar at every column of the last `encode` (zeros where a
   /// step has no loss); accumulates every encoder parameter's gradient.
-  void backward(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar, EncoderCache<Scalar>& c) {
+  void backward(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar,
+                EncoderCache<Scalar>& c) {
     const Index T = c.steps, B = c.batch;
     detail::require(T > 0, "RnnEncoder::backward: no encoding to differentiate (run encode first)");
     detail::require_shape("RnnEncoder::backward: dmean", dmean, latent_dim(), (T + 1) * B);
@@ -146,11 +151,13 @@ class RnnEncoder {
     return c.action_embedding_size + c.state_embedding_size + c.reward_embedding_size;
   }
   static Index head_width(const VaeConfig& c) {
-    return c.encoder_layers_after_gru.empty() ? c.encoder_gru_hidden_size : c.encoder_layers_after_gru.back();
+    return c.encoder_layers_after_gru.empty() ? c.encoder_gru_hidden_size
+                                              : c.encoder_layers_after_gru.back();
   }
   /// Linear + ReLU layers of the given widths, or none.
-  static std::optional<nn::Mlp<Scalar>> make_stack(nn::ParameterArena<Scalar>& arena, const std::string& name,
-                                                   Index in, const std::vector<Index>& widths, Rng& rng) {
+  static std::optional<nn::Mlp<Scalar>> make_stack(nn::ParameterArena<Scalar>& arena,
+                                                   const std::string& name, Index in,
+                                                   const std::vector<Index>& widths, Rng& rng) {
     if (widths.empty()) return std::nullopt;
     std::vector<Index> all{in};
     all.insert(all.end(), widths.begin(), widths.end());
@@ -158,8 +165,8 @@ class RnnEncoder {
   }
 
   /// Embeds (a, s, r), concatenates [e_a; e_s; e_r] and runs the layers before the GRU.
-  void embed(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states, const MatrixRef<Scalar>& rewards,
-             EncoderCache<Scalar>& c) const {
+  void embed(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+             const MatrixRef<Scalar>& rewards, EncoderCache<Scalar>& c) const {
     const Index n = rewards.cols();
     detail::require_shape("RnnEncoder: rewards", rewards, 1, n);
     detail::require_shape("RnnEncoder: states", states, state_dim_, n);
@@ -178,7 +185,8 @@ class RnnEncoder {
       c.gru_in = c.x;
   }
 
-  void heads(const MatrixRef<Scalar>& h, Belief<Scalar>& out, EncoderCache<Scalar>* c = nullptr) const {
+  void heads(const MatrixRef<Scalar>& h, Belief<Scalar>& out,
+             EncoderCache<Scalar>* c = nullptr) const {
     Matrix<Scalar> in;
     if (after_) {
       nn::MlpCache<Scalar> local;

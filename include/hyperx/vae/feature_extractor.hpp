@@ -16,8 +16,8 @@ class FeatureExtractor {
  public:
   FeatureExtractor(nn::ParameterArena<Scalar>& arena, const std::string& name, Index in_features,
                    Index out_features, Rng& rng) {
-    detail::require(out_features >= 0, "FeatureExtractor(\"", name, "\"): expected a size >= 0, got ",
-                    out_features);
+    detail::require(out_features >= 0, "FeatureExtractor(\"", name,
+                    "\"): expected a size >= 0, got ", out_features);
     if (out_features > 0) fc_.emplace(arena, name, in_features, out_features, rng);
   }
 
@@ -40,7 +40,8 @@ class FeatureExtractor {
   }
 
   /// Also returns dL/dx.
-  void backward(const MatrixRef<Scalar>& x, const Matrix<Scalar>& e, Matrix<Scalar>& de, Matrix<Scalar>& dx) {
+  void backward(const MatrixRef<Scalar>& x, const Matrix<Scalar>& e, Matrix<Scalar>& de,
+                Matrix<Scalar>& dx) {
     if (!fc_) {
       dx = Matrix<Scalar>::Zero(x.rows(), x.cols());
       return;

@@ -15,9 +15,9 @@ namespace hyperx::vae {
 /// ELBO, every ELBO term t of a trajectory against every transition k of it.
 template <class Scalar>
 struct DecodePairs {
-  std::vector<Index> z;       ///< column of the latent sample
-  std::vector<Index> e;       ///< column of the embedded transition (and of its target)
-  std::vector<Scalar> weight; ///< weight of the pair's loss in the total
+  std::vector<Index> z;        ///< column of the latent sample
+  std::vector<Index> e;        ///< column of the embedded transition (and of its target)
+  std::vector<Scalar> weight;  ///< weight of the pair's loss in the total
   [[nodiscard]] Index size() const { return static_cast<Index>(z.size()); }
   void push(Index zc, Index ec, Scalar w) {
     z.push_back(zc);
@@ -40,14 +40,15 @@ class SplitInputMlp {
  public:
   static constexpr Index chunk = 8192;  ///< pairs per fused block
 
-  SplitInputMlp(nn::ParameterArena<Scalar>& arena, const std::string& name, Index latent_dim, Index embed_dim,
-                const std::vector<Index>& hidden, Index out_dim, Rng& rng)
+  SplitInputMlp(nn::ParameterArena<Scalar>& arena, const std::string& name, Index latent_dim,
+                Index embed_dim, const std::vector<Index>& hidden, Index out_dim, Rng& rng)
       : latent_dim_(latent_dim), embed_dim_(embed_dim), out_dim_(out_dim) {
     detail::require_positive("SplitInputMlp: latent_dim", latent_dim);
     detail::require(embed_dim >= 0, "SplitInputMlp: embed_dim must be >= 0, got ", embed_dim);
     detail::require_positive("SplitInputMlp: out_dim", out_dim);
     typename nn::ParameterArena<Scalar>::GroupScope scope(arena, name);
-    first_.emplace(arena, "fc0", latent_dim + embed_dim, hidden.empty() ? out_dim : hidden.front(), rng);
+    first_.emplace(arena, "fc0", latent_dim + embed_dim, hidden.empty() ? out_dim : hidden.front(),
+                   rng);
     if (!hidden.empty()) {
       std::vector<Index> widths(hidden.begin(), hidden.end());
       widths.push_back(out_dim);
@@ -63,14 +64,14 @@ class SplitInputMlp {
   /// Weighted squared error  L = sum_j w_j mean_d (y_j - target(:, e_j))_d^2  over the pairs.
   /// Accumulates `scale` times the gradients: into the parameters, and into dZ and dE (when not
   /// null; sized like Z and E). Z: latent_dim x NZ, E: embed_dim x NE, target: out x NE.
-  Scalar weighted_mse(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E, const MatrixRef<Scalar>& target,
-                      const DecodePairs<Scalar>& pairs, Matrix<Scalar>* dZ, Matrix<Scalar>* dE,
-                      Scalar scale = 1) {
+  Scalar weighted_mse(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
+                      const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
+                      Matrix<Scalar>* dZ, Matrix<Scalar>* dE, Scalar scale = 1) {
     check(Z, E, target, pairs);
     const Index h1 = first_->out_features();
     const auto W = first_->weight();
-    Matrix<Scalar> A = W.leftCols(latent_dim_) * Z;                          // W_z Z
-    Matrix<Scalar> C = W.rightCols(embed_dim_) * E;                          // W_e E + b
+    Matrix<Scalar> A = W.leftCols(latent_dim_) * Z;  // W_z Z
+    Matrix<Scalar> C = W.rightCols(embed_dim_) * E;  // W_e E + b
     C.colwise() += first_->bias().col(0);
     Matrix<Scalar> dA = Matrix<Scalar>::Zero(h1, Z.cols()), dC = Matrix<Scalar>::Zero(h1, E.cols());
     double loss = 0;  // accumulated in double: up to ~1e5 terms
@@ -113,8 +114,8 @@ class SplitInputMlp {
   /// The same loss computed the plain way: every pair's input [z_j; e_j] materialised and the
   /// whole MLP run over all pairs. For tests and benchmarks of the factorised path.
   Scalar weighted_mse_naive(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
-                            const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs, Matrix<Scalar>* dZ,
-                            Matrix<Scalar>* dE, Scalar scale = 1) {
+                            const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
+                            Matrix<Scalar>* dZ, Matrix<Scalar>* dE, Scalar scale = 1) {
     check(Z, E, target, pairs);
     const Index G = pairs.size();
     Matrix<Scalar> x(latent_dim_ + embed_dim_, G), t(out_dim_, G);
@@ -129,7 +130,8 @@ class SplitInputMlp {
     const Matrix<Scalar> y = rest_ ? rest_->forward(h, cache) : h;
     const Eigen::Map<const RowVector<Scalar>> w(pairs.weight.data(), G);
     const Matrix<Scalar> diff = y - t;
-    const Scalar loss = (diff.array().square().colwise().sum() * w.array()).sum() / Scalar(out_dim_);
+    const Scalar loss =
+        (diff.array().square().colwise().sum() * w.array()).sum() / Scalar(out_dim_);
     Matrix<Scalar> dy = diff * (Scalar(2) * scale / Scalar(out_dim_)) * w.asDiagonal(), dh, dx;
     if (rest_) {
       rest_->backward(dy, cache, &dh);
@@ -146,8 +148,10 @@ class SplitInputMlp {
   }
 
   /// Squared error per pair, mean over output dimensions (no gradients): the HyperX error bonus.
-  [[nodiscard]] RowVector<Scalar> mse_per_pair(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
-                                               const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs) const {
+  [[nodiscard]] RowVector<Scalar> mse_per_pair(const MatrixRef<Scalar>& Z,
+                                               const MatrixRef<Scalar>& E,
+                                               const MatrixRef<Scalar>& target,
+                                               const DecodePairs<Scalar>& pairs) const {
     check(Z, E, target, pairs);
     const auto W = first_->weight();
     Matrix<Scalar> A = W.leftCols(latent_dim_) * Z;
@@ -169,17 +173,18 @@ class SplitInputMlp {
   }
 
  private:
-  void check(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E, const MatrixRef<Scalar>& target,
-             const DecodePairs<Scalar>& pairs) const {
+  void check(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
+             const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs) const {
     detail::require_rows("SplitInputMlp: latents", Z, latent_dim_);
     detail::require_rows("SplitInputMlp: embeddings", E, embed_dim_);
     detail::require_shape("SplitInputMlp: targets", target, out_dim_, E.cols());
     detail::require(pairs.e.size() == pairs.z.size() && pairs.weight.size() == pairs.z.size(),
                     "SplitInputMlp: pairs: z, e and weight must have the same length");
     for (Index j = 0; j < pairs.size(); ++j)
-      detail::require(pairs.z[j] >= 0 && pairs.z[j] < Z.cols() && pairs.e[j] >= 0 && pairs.e[j] < E.cols(),
-                      "SplitInputMlp: pair ", j, " = (", pairs.z[j], ", ", pairs.e[j], ") is outside ", Z.cols(),
-                      " latents x ", E.cols(), " transitions");
+      detail::require(
+          pairs.z[j] >= 0 && pairs.z[j] < Z.cols() && pairs.e[j] >= 0 && pairs.e[j] < E.cols(),
+          "SplitInputMlp: pair ", j, " = (", pairs.z[j], ", ", pairs.e[j], ") is outside ",
+          Z.cols(), " latents x ", E.cols(), " transitions");
   }
 
   Index latent_dim_, embed_dim_, out_dim_;

@@ -14,11 +14,11 @@ namespace hyperx::vae {
 /// padding (zeros) and contribute nothing.
 template <class Scalar>
 struct TrajectoryBatch {
-  Matrix<Scalar> prev_obs;  ///< S x TB
-  Matrix<Scalar> next_obs;  ///< S x TB
-  Matrix<Scalar> actions;   ///< A x TB
-  Matrix<Scalar> rewards;   ///< 1 x TB
-  Matrix<Scalar> tasks;     ///< task_dim x B (may be empty when no task decoder is used)
+  Matrix<Scalar> prev_obs;      ///< S x TB
+  Matrix<Scalar> next_obs;      ///< S x TB
+  Matrix<Scalar> actions;       ///< A x TB
+  Matrix<Scalar> rewards;       ///< 1 x TB
+  Matrix<Scalar> tasks;         ///< task_dim x B (may be empty when no task decoder is used)
   std::vector<Index> task_ids;  ///< B ids (used by the Id task decoder)
   std::vector<Index> lengths;   ///< B lengths, each in [0, T]
 
@@ -37,15 +37,16 @@ struct TrajectoryBatch {
     const Index B = batch();
     detail::require(B > 0, "TrajectoryBatch: expected at least one trajectory (lengths is empty)");
     detail::require(rewards.rows() == 1 && rewards.cols() % B == 0,
-                    "TrajectoryBatch: rewards: expected 1 x (T * ", B, "), got ", rewards.rows(), "x",
-                    rewards.cols());
+                    "TrajectoryBatch: rewards: expected 1 x (T * ", B, "), got ", rewards.rows(),
+                    "x", rewards.cols());
     const Index T = steps();
     detail::require_shape("TrajectoryBatch: prev_obs", prev_obs, state_dim, T * B);
     detail::require_shape("TrajectoryBatch: next_obs", next_obs, state_dim, T * B);
     detail::require_shape("TrajectoryBatch: actions", actions, action_dim, T * B);
     for (Index b = 0; b < B; ++b)
-      detail::require(lengths[std::size_t(b)] >= 0 && lengths[std::size_t(b)] <= T, "TrajectoryBatch: lengths[", b,
-                      "] = ", lengths[std::size_t(b)], " is outside [0, ", T, "]");
+      detail::require(lengths[std::size_t(b)] >= 0 && lengths[std::size_t(b)] <= T,
+                      "TrajectoryBatch: lengths[", b, "] = ", lengths[std::size_t(b)],
+                      " is outside [0, ", T, "]");
   }
 };
 

@@ -17,8 +17,13 @@ namespace hyperx::vae {
 template <class Scalar>
 class TrajectoryBuffer {
  public:
-  TrajectoryBuffer(Index capacity, Index num_envs, Index horizon, Index state_dim, Index action_dim, Index task_dim)
-      : capacity_(capacity), n_(num_envs), horizon_(horizon), state_dim_(state_dim), action_dim_(action_dim),
+  TrajectoryBuffer(Index capacity, Index num_envs, Index horizon, Index state_dim, Index action_dim,
+                   Index task_dim)
+      : capacity_(capacity),
+        n_(num_envs),
+        horizon_(horizon),
+        state_dim_(state_dim),
+        action_dim_(action_dim),
         task_dim_(task_dim) {
     detail::require_positive("TrajectoryBuffer: capacity", capacity);
     detail::require_positive("TrajectoryBuffer: num_envs", num_envs);
@@ -41,20 +46,24 @@ class TrajectoryBuffer {
   /// Appends transition (s, a, r', s') of every environment (one column each); `done` marks the
   /// environments whose meta-episode ended with this step, `tasks`/`task_ids` the task each
   /// step was taken in (task_ids may be empty).
-  void insert(const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& rewards,
-              const MatrixRef<Scalar>& next_obs, const Eigen::Ref<const RowVector<double>>& done,
-              const MatrixRef<Scalar>& tasks, const std::vector<Index>& task_ids = {}) {
+  void insert(const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions,
+              const MatrixRef<Scalar>& rewards, const MatrixRef<Scalar>& next_obs,
+              const Eigen::Ref<const RowVector<double>>& done, const MatrixRef<Scalar>& tasks,
+              const std::vector<Index>& task_ids = {}) {
     detail::require_shape("TrajectoryBuffer::insert: prev_obs", prev_obs, state_dim_, n_);
     detail::require_shape("TrajectoryBuffer::insert: next_obs", next_obs, state_dim_, n_);
     detail::require_shape("TrajectoryBuffer::insert: actions", actions, action_dim_, n_);
     detail::require_shape("TrajectoryBuffer::insert: rewards", rewards, 1, n_);
     detail::require_shape("TrajectoryBuffer::insert: tasks", tasks, task_dim_, n_);
-    detail::require(done.size() == n_, "TrajectoryBuffer::insert: expected ", n_, " done flags, got ", done.size());
-    detail::require(task_ids.empty() || Index(task_ids.size()) == n_, "TrajectoryBuffer::insert: expected ", n_,
-                    " task ids or none, got ", task_ids.size());
+    detail::require(done.size() == n_, "TrajectoryBuffer::insert: expected ", n_,
+                    " done flags, got ", done.size());
+    detail::require(task_ids.empty() || Index(task_ids.size()) == n_,
+                    "TrajectoryBuffer::insert: expected ", n_, " task ids or none, got ",
+                    task_ids.size());
     for (Index i = 0; i < n_; ++i)
-      detail::require(running_len_[std::size_t(i)] < horizon_, "TrajectoryBuffer::insert: the trajectory of environment ",
-                      i, " is longer than the horizon ", horizon_, " (missing done?)");
+      detail::require(running_len_[std::size_t(i)] < horizon_,
+                      "TrajectoryBuffer::insert: the trajectory of environment ", i,
+                      " is longer than the horizon ", horizon_, " (missing done?)");
     for (Index i = 0; i < n_; ++i) {
       Index& len = running_len_[std::size_t(i)];
       const Index c = i * horizon_ + len;
@@ -72,13 +81,16 @@ class TrajectoryBuffer {
   /// `count` distinct finished trajectories drawn uniformly (all of them if fewer are stored),
   /// as a time-major batch of `horizon` steps.
   [[nodiscard]] TrajectoryBatch<Scalar> sample(Index count, Rng& rng) const {
-    detail::require(size_ > 0, "TrajectoryBuffer::sample: the buffer holds no finished trajectory yet");
+    detail::require(size_ > 0,
+                    "TrajectoryBuffer::sample: the buffer holds no finished trajectory yet");
     detail::require_positive("TrajectoryBuffer::sample: count", count);
     const Index n = std::min(count, size_);
     // Partial Fisher-Yates over the stored slots: n distinct indices.
     std::vector<Index> slots(static_cast<std::size_t>(size_));
     std::iota(slots.begin(), slots.end(), Index(0));
-    for (Index k = 0; k < n; ++k) std::swap(slots[std::size_t(k)], slots[std::size_t(k + Index(rng.below(std::uint64_t(size_ - k))))]);
+    for (Index k = 0; k < n; ++k)
+      std::swap(slots[std::size_t(k)],
+                slots[std::size_t(k + Index(rng.below(std::uint64_t(size_ - k))))]);
     slots.resize(std::size_t(n));
     return gather(store_, slots, lengths_);
   }
@@ -93,7 +105,8 @@ class TrajectoryBuffer {
 
  private:
   struct Storage {
-    Matrix<Scalar> prev_obs, actions, rewards, next_obs, tasks;  // trajectory i at columns [i H, (i+1) H)
+    Matrix<Scalar> prev_obs, actions, rewards, next_obs,
+        tasks;  // trajectory i at columns [i H, (i+1) H)
     std::vector<Index> ids;
   };
 

@@ -62,16 +62,19 @@ class VariBad {
 
   /// The ELBO loss of `batch` (to be minimised: reconstruction errors plus KL terms). With
   /// `backward`, accumulates its gradient with respect to every encoder and decoder parameter.
-  ElboLosses elbo(const TrajectoryBatch<Scalar>& batch, bool backward = true, GridMode mode = GridMode::Factorised) {
+  ElboLosses elbo(const TrajectoryBatch<Scalar>& batch, bool backward = true,
+                  GridMode mode = GridMode::Factorised) {
     batch.validate(config_.state_dim, config_.action_dim);
     Matrix<Scalar> eps(config_.latent_dim, (batch.steps() + 1) * batch.batch());
     for (Index i = 0; i < eps.size(); ++i) eps(i) = static_cast<Scalar>(rng_.normal());
-    return elbo(batch, eps, ElboPlan<Scalar>::build(batch.lengths, batch.steps(), config_, rng_), backward, mode);
+    return elbo(batch, eps, ElboPlan<Scalar>::build(batch.lengths, batch.steps(), config_, rng_),
+                backward, mode);
   }
 
   /// The same with given noise eps (latent_dim x (T+1)B, one column per belief) and plan.
-  ElboLosses elbo(const TrajectoryBatch<Scalar>& batch, const Matrix<Scalar>& eps, const ElboPlan<Scalar>& plan,
-                  bool backward = true, GridMode mode = GridMode::Factorised) {
+  ElboLosses elbo(const TrajectoryBatch<Scalar>& batch, const Matrix<Scalar>& eps,
+                  const ElboPlan<Scalar>& plan, bool backward = true,
+                  GridMode mode = GridMode::Factorised) {
     const VaeConfig& c = config_;
     batch.validate(c.state_dim, c.action_dim);
     const Index B = batch.batch(), T = batch.steps(), L = c.latent_dim;
@@ -80,7 +83,8 @@ class VariBad {
     EncoderCache<Scalar> enc;
     Belief q;
     encoder_.encode(batch.actions, batch.next_obs, batch.rewards, B, enc, q);
-    const Matrix<Scalar> z = (q.mean.array() + (Scalar(0.5) * q.logvar.array()).exp() * eps.array()).matrix();
+    const Matrix<Scalar> z =
+        (q.mean.array() + (Scalar(0.5) * q.logvar.array()).exp() * eps.array()).matrix();
     Matrix<Scalar> dz = Matrix<Scalar>::Zero(L, (T + 1) * B);
     Matrix<Scalar>* dz_ptr = backward ? &dz : nullptr;
     ElboLosses out;
@@ -91,22 +95,23 @@ class VariBad {
       TransitionEmbedding<Scalar> emb;
       reward_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
       Matrix<Scalar> de = Matrix<Scalar>::Zero(emb.e.rows(), emb.e.cols());
-      out.reward = decode(reward_->mlp(), z, emb.e, target, plan.decodes, dz_ptr, backward ? &de : nullptr,
-                          Scalar(c.rew_loss_coeff), mode);
+      out.reward = decode(reward_->mlp(), z, emb.e, target, plan.decodes, dz_ptr,
+                          backward ? &de : nullptr, Scalar(c.rew_loss_coeff), mode);
       if (backward) reward_->backward_embedding(emb, de);
     }
     if (state_) {
       TransitionEmbedding<Scalar> emb;
       state_->embed(batch.prev_obs, batch.actions, emb);
       Matrix<Scalar> de = Matrix<Scalar>::Zero(emb.e.rows(), emb.e.cols());
-      out.state = decode(state_->mlp(), z, emb.e, batch.next_obs, plan.decodes, dz_ptr, backward ? &de : nullptr,
-                         Scalar(c.state_loss_coeff), mode);
+      out.state = decode(state_->mlp(), z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
+                         backward ? &de : nullptr, Scalar(c.state_loss_coeff), mode);
       if (backward) state_->backward_embedding(emb, de);
     }
     if (task_) {
       if (backward) {
-        out.task = task_->weighted_loss(z, plan.elbo_col, plan.elbo_traj, plan.task_weight, batch.tasks,
-                                        batch.task_ids, dz_ptr, Scalar(c.task_loss_coeff));
+        out.task =
+            task_->weighted_loss(z, plan.elbo_col, plan.elbo_traj, plan.task_weight, batch.tasks,
+                                 batch.task_ids, dz_ptr, Scalar(c.task_loss_coeff));
       } else {
         Matrix<Scalar> zs(L, Index(plan.elbo_col.size()));
         Matrix<Scalar> ts(batch.tasks.rows(), zs.cols());
@@ -118,13 +123,15 @@ class VariBad {
           ids.push_back(batch.task_ids.empty() ? 0 : batch.task_ids[std::size_t(b)]);
         }
         const RowVector<Scalar> per = task_->loss_per_column(zs, ts, ids);
-        for (Index j = 0; j < zs.cols(); ++j) out.task += double(per(j)) * double(plan.task_weight[std::size_t(j)]);
+        for (Index j = 0; j < zs.cols(); ++j)
+          out.task += double(per(j)) * double(plan.task_weight[std::size_t(j)]);
       }
     }
 
     // KL(q_t || q_{t-1}) for each selected term, q_{-1} = N(0, I).
     const Index n = Index(plan.elbo_col.size());
-    Matrix<Scalar> mu(L, n), lv(L, n), mu_prev = Matrix<Scalar>::Zero(L, n), lv_prev = Matrix<Scalar>::Zero(L, n);
+    Matrix<Scalar> mu(L, n), lv(L, n), mu_prev = Matrix<Scalar>::Zero(L, n),
+                                       lv_prev = Matrix<Scalar>::Zero(L, n);
     for (Index j = 0; j < n; ++j) {
       const Index col = plan.elbo_col[std::size_t(j)];
       mu.col(j) = q.mean.col(col);
@@ -137,8 +144,8 @@ class VariBad {
     const Eigen::Map<const RowVector<Scalar>> w(plan.kl_weight.data(), n);
     const RowVector<Scalar> kl = nn::gaussian_kl<Scalar>(mu, lv, mu_prev, lv_prev);
     out.kl = (kl.array().template cast<double>() * w.array().template cast<double>()).sum();
-    out.total = c.rew_loss_coeff * out.reward + c.state_loss_coeff * out.state + c.task_loss_coeff * out.task +
-                c.kl_weight * out.kl;
+    out.total = c.rew_loss_coeff * out.reward + c.state_loss_coeff * out.state +
+                c.task_loss_coeff * out.task + c.kl_weight * out.kl;
     if (!backward) return out;
 
     // Through the sample: dL/dmu += dL/dm, dL/dlogvar += dL/dm * eps * sigma / 2.
@@ -146,7 +153,8 @@ class VariBad {
     nn::gaussian_sample_backward<Scalar>(q.logvar, eps, dz, &dmu, &dlv);
     Matrix<Scalar> d_mu, d_lv, d_mu_prev, d_lv_prev;
     const RowVector<Scalar> dkl = w * Scalar(c.kl_weight);
-    nn::gaussian_kl_backward<Scalar>(mu, lv, mu_prev, lv_prev, dkl, &d_mu, &d_lv, &d_mu_prev, &d_lv_prev);
+    nn::gaussian_kl_backward<Scalar>(mu, lv, mu_prev, lv_prev, dkl, &d_mu, &d_lv, &d_mu_prev,
+                                     &d_lv_prev);
     for (Index j = 0; j < n; ++j) {
       const Index col = plan.elbo_col[std::size_t(j)];
       dmu.col(col) += d_mu.col(j);
@@ -166,9 +174,9 @@ class VariBad {
     const TrajectoryBatch<Scalar> batch = buffer_.sample(config_.vae_batch_num_trajs, rng_);
     arena_->zero_grad();
     const ElboLosses losses = elbo(batch, true);
-    detail::require(std::isfinite(losses.total), "VariBad::update: the ELBO loss is not finite (", losses.total,
-                    "; reward ", losses.reward, ", state ", losses.state, ", task ", losses.task, ", kl ",
-                    losses.kl, ")");
+    detail::require(std::isfinite(losses.total), "VariBad::update: the ELBO loss is not finite (",
+                    losses.total, "; reward ", losses.reward, ", state ", losses.state, ", task ",
+                    losses.task, ", kl ", losses.kl, ")");
     adam_->step(arena_->values(), arena_->grads());
     return losses;
   }
@@ -177,16 +185,16 @@ class VariBad {
   /// (s_j, a_j, r_j', s_j') under a sample of the posterior that has just seen it (belief j),
   ///   rew_loss_coeff * (r' - r_hat)^2 + state_loss_coeff * mean (s' - s_hat)^2
   /// (+ task_loss_coeff * the task loss when the task decoder is used and tasks are given).
-  [[nodiscard]] RowVector<Scalar> reconstruction_error(const Belief& posterior, const MatrixRef<Scalar>& prev_obs,
-                                                       const MatrixRef<Scalar>& actions,
-                                                       const MatrixRef<Scalar>& rewards,
-                                                       const MatrixRef<Scalar>& next_obs,
-                                                       const Matrix<Scalar>& tasks = {},
-                                                       const std::vector<Index>& task_ids = {}) {
+  [[nodiscard]] RowVector<Scalar> reconstruction_error(
+      const Belief& posterior, const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions,
+      const MatrixRef<Scalar>& rewards, const MatrixRef<Scalar>& next_obs,
+      const Matrix<Scalar>& tasks = {}, const std::vector<Index>& task_ids = {}) {
     const Index n = rewards.cols();
-    detail::require_shape("VariBad::reconstruction_error: posterior mean", posterior.mean, config_.latent_dim, n);
+    detail::require_shape("VariBad::reconstruction_error: posterior mean", posterior.mean,
+                          config_.latent_dim, n);
     Matrix<Scalar> eps;
-    const Matrix<Scalar> z = nn::gaussian_sample<Scalar>(posterior.mean, posterior.logvar, rng_, eps);
+    const Matrix<Scalar> z =
+        nn::gaussian_sample<Scalar>(posterior.mean, posterior.logvar, rng_, eps);
     DecodePairs<Scalar> same;
     for (Index j = 0; j < n; ++j) same.push(j, j, Scalar(1));
     RowVector<Scalar> err = RowVector<Scalar>::Zero(n);
@@ -194,12 +202,14 @@ class VariBad {
       max_rew_ = std::max(max_rew_, double(rewards.cwiseAbs().maxCoeff()));
       TransitionEmbedding<Scalar> emb;
       reward_->embed(prev_obs, actions, next_obs, emb);
-      err += Scalar(config_.rew_loss_coeff) * reward_->mlp().mse_per_pair(z, emb.e, reward_targets(rewards), same);
+      err += Scalar(config_.rew_loss_coeff) *
+             reward_->mlp().mse_per_pair(z, emb.e, reward_targets(rewards), same);
     }
     if (state_) {
       TransitionEmbedding<Scalar> emb;
       state_->embed(prev_obs, actions, emb);
-      err += Scalar(config_.state_loss_coeff) * state_->mlp().mse_per_pair(z, emb.e, next_obs, same);
+      err +=
+          Scalar(config_.state_loss_coeff) * state_->mlp().mse_per_pair(z, emb.e, next_obs, same);
     }
     if (task_ && (tasks.size() > 0 || !task_ids.empty()))
       err += Scalar(config_.task_loss_coeff) * task_->loss_per_column(z, tasks, task_ids);
@@ -233,8 +243,8 @@ class VariBad {
 
   /// The weighted decoder loss over `pairs`; with gradients only when dz is given.
   static double decode(SplitInputMlp<Scalar>& mlp, const Matrix<Scalar>& z, const Matrix<Scalar>& e,
-                       const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs, Matrix<Scalar>* dz,
-                       Matrix<Scalar>* de, Scalar scale, GridMode mode) {
+                       const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
+                       Matrix<Scalar>* dz, Matrix<Scalar>* de, Scalar scale, GridMode mode) {
     if (pairs.size() == 0) return 0;
     if (!dz) {
       const Eigen::Map<const RowVector<Scalar>> w(pairs.weight.data(), pairs.size());
@@ -242,8 +252,9 @@ class VariBad {
               w.array().template cast<double>())
           .sum();
     }
-    return mode == GridMode::Factorised ? mlp.weighted_mse(z, e, target, pairs, dz, de, scale)
-                                        : mlp.weighted_mse_naive(z, e, target, pairs, dz, de, scale);
+    return mode == GridMode::Factorised
+               ? mlp.weighted_mse(z, e, target, pairs, dz, de, scale)
+               : mlp.weighted_mse_naive(z, e, target, pairs, dz, de, scale);
   }
 
   VaeConfig config_;
