@@ -254,7 +254,7 @@ TEST(VaeErrorBonus, EqualsTheLossOfEachTransitionUnderItsPosteriorSample) {
   const Mat z = (post.mean.array() + (0.5 * post.logvar.array()).exp() * eps.array()).matrix();
   TransitionEmbedding<double> re, se;
   model.reward_decoder()->embed(s, a, s2, re);
-  model.state_decoder()->embed(s, a, se);
+  model.state_decoder()->embed(s, a, s2, se);
   const Mat reward_target = r / model.max_reward_seen();
   EXPECT_DOUBLE_EQ(model.max_reward_seen(), r.cwiseAbs().maxCoeff());
   for (Index j = 0; j < 3; ++j) {

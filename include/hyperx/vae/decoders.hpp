@@ -3,8 +3,11 @@
 // SplitInputMlp evaluated over (latent, transition) pairs.
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "hyperx/nn/categorical.hpp"
 #include "hyperx/vae/config.hpp"
@@ -18,108 +21,120 @@ namespace hyperx::vae {
 template <class Scalar>
 struct TransitionEmbedding {
   Matrix<Scalar> prev_obs, actions, next_obs;  ///< inputs (actions after the optional tanh)
-  Matrix<Scalar> e_prev, e_action, e_next;     ///< per-input embeddings
+  std::vector<Matrix<Scalar>> parts;           ///< each part's embedding, in input order
   Matrix<Scalar> e;                            ///< concatenated decoder input (without the latent)
 };
 
-/// p(r_{t+1} | s_t, a_t, s_{t+1}, m): input [m; e(s_{t+1}); e(a_t); e(s_t)] (the action and the
-/// previous state optional), one state embedding shared by both states, as the reference.
+/// The parts of a transition (s_t, a_t, s_{t+1}) a decoder can take as input.
+enum class TransitionPart { PrevState, Action, NextState };
+
+/// A decoder p(y | transition, m): each chosen part of the transition embedded by a one-layer
+/// ReLU feature extractor (one state extractor serves both states, as in the reference), then
+/// a SplitInputMlp on [m; embeddings] evaluated over (latent, transition) pairs.
 template <class Scalar>
-class RewardDecoder {
+class TransitionDecoder {
  public:
-  RewardDecoder(nn::ParameterArena<Scalar>& arena, const VaeConfig& c, Rng& rng)
-      : input_action_(c.input_action),
-        input_prev_state_(c.input_prev_state),
+  TransitionDecoder(nn::ParameterArena<Scalar>& arena, const std::string& name, const VaeConfig& c,
+                    std::vector<TransitionPart> inputs, const std::vector<Index>& layers,
+                    Index out_dim, Rng& rng)
+      : inputs_(std::move(inputs)),
         squash_(c.squash_actions),
-        scope_(std::make_unique<typename nn::ParameterArena<Scalar>::GroupScope>(arena,
-                                                                                 "reward_decoder")),
+        scope_(std::make_unique<typename nn::ParameterArena<Scalar>::GroupScope>(arena, name)),
         state_embed_(arena, "state_embed", c.state_dim, c.state_embedding_size, rng),
         action_embed_(arena, "action_embed", c.action_dim,
-                      c.input_action ? c.action_embedding_size : 0, rng),
-        mlp_(arena, "mlp", c.latent_dim,
-             c.state_embedding_size * (c.input_prev_state ? 2 : 1) +
-                 (c.input_action ? c.action_embedding_size : 0),
-             c.reward_decoder_layers, 1, rng) {
+                      uses(TransitionPart::Action) ? c.action_embedding_size : 0, rng),
+        mlp_(arena, "mlp", c.latent_dim, embed_width(c), layers, out_dim, rng) {
     scope_.reset();
   }
 
   [[nodiscard]] SplitInputMlp<Scalar>& mlp() { return mlp_; }
 
-  /// Embeds every transition (column) of prev_obs, actions, next_obs.
+  /// Embeds every transition (column) of (prev_obs, actions, next_obs).
   void embed(const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions,
              const MatrixRef<Scalar>& next_obs, TransitionEmbedding<Scalar>& t) const {
     t.prev_obs = prev_obs;
     t.next_obs = next_obs;
     t.actions = squash_ ? Matrix<Scalar>(actions.array().tanh().matrix()) : Matrix<Scalar>(actions);
-    state_embed_.forward(t.next_obs, t.e_next);
-    if (input_action_)
-      action_embed_.forward(t.actions, t.e_action);
-    else
-      t.e_action.resize(0, actions.cols());
-    if (input_prev_state_)
-      state_embed_.forward(t.prev_obs, t.e_prev);
-    else
-      t.e_prev.resize(0, actions.cols());
-    t.e.resize(t.e_next.rows() + t.e_action.rows() + t.e_prev.rows(), next_obs.cols());
-    t.e << t.e_next, t.e_action, t.e_prev;
+    t.parts.resize(inputs_.size());
+    Index rows = 0;
+    for (std::size_t p = 0; p < inputs_.size(); ++p) {
+      extractor(inputs_[p]).forward(input(t, inputs_[p]), t.parts[p]);
+      rows += t.parts[p].rows();
+    }
+    t.e.resize(rows, actions.cols());
+    Index r = 0;
+    for (const auto& part : t.parts) {
+      t.e.middleRows(r, part.rows()) = part;
+      r += part.rows();
+    }
   }
 
   /// Accumulates the embeddings' parameter gradients from dL/de (rows as `embed` stacked them).
   void backward_embedding(const TransitionEmbedding<Scalar>& t, const Matrix<Scalar>& de) {
-    const Index ns = t.e_next.rows(), na = t.e_action.rows(), np = t.e_prev.rows();
-    Matrix<Scalar> d_next = de.topRows(ns), d_action = de.middleRows(ns, na),
-                   d_prev = de.bottomRows(np);
-    state_embed_.backward(t.next_obs, t.e_next, d_next);
-    if (input_action_) action_embed_.backward(t.actions, t.e_action, d_action);
-    if (input_prev_state_) state_embed_.backward(t.prev_obs, t.e_prev, d_prev);
+    Index r = 0;
+    for (std::size_t p = 0; p < inputs_.size(); ++p) {
+      const Index rows = t.parts[p].rows();
+      Matrix<Scalar> d = de.middleRows(r, rows);
+      r += rows;
+      extractor(inputs_[p]).backward(input(t, inputs_[p]), t.parts[p], d);
+    }
   }
 
  private:
-  bool input_action_, input_prev_state_, squash_;
+  [[nodiscard]] bool uses(TransitionPart part) const {
+    return std::find(inputs_.begin(), inputs_.end(), part) != inputs_.end();
+  }
+  [[nodiscard]] Index embed_width(const VaeConfig& c) const {
+    Index w = 0;
+    for (TransitionPart p : inputs_)
+      w += p == TransitionPart::Action ? c.action_embedding_size : c.state_embedding_size;
+    return w;
+  }
+  [[nodiscard]] const FeatureExtractor<Scalar>& extractor(TransitionPart p) const {
+    return p == TransitionPart::Action ? action_embed_ : state_embed_;
+  }
+  [[nodiscard]] FeatureExtractor<Scalar>& extractor(TransitionPart p) {
+    return p == TransitionPart::Action ? action_embed_ : state_embed_;
+  }
+  static const Matrix<Scalar>& input(const TransitionEmbedding<Scalar>& t, TransitionPart p) {
+    return p == TransitionPart::PrevState ? t.prev_obs
+           : p == TransitionPart::Action  ? t.actions
+                                          : t.next_obs;
+  }
+
+  std::vector<TransitionPart> inputs_;
+  bool squash_;
   std::unique_ptr<typename nn::ParameterArena<Scalar>::GroupScope> scope_;
   FeatureExtractor<Scalar> state_embed_, action_embed_;
   SplitInputMlp<Scalar> mlp_;
 };
 
-/// p(s_{t+1} | s_t, a_t, m): input [m; e(s_t); e(a_t)], output the next state.
+/// p(r_{t+1} | s_t, a_t, s_{t+1}, m): input [m; e(s_{t+1}); e(a_t); e(s_t)], the action and the
+/// previous state optional (`input_action`, `input_prev_state`).
 template <class Scalar>
-class StateDecoder {
+class RewardDecoder : public TransitionDecoder<Scalar> {
  public:
-  StateDecoder(nn::ParameterArena<Scalar>& arena, const VaeConfig& c, Rng& rng)
-      : squash_(c.squash_actions),
-        scope_(std::make_unique<typename nn::ParameterArena<Scalar>::GroupScope>(arena,
-                                                                                 "state_decoder")),
-        state_embed_(arena, "state_embed", c.state_dim, c.state_embedding_size, rng),
-        action_embed_(arena, "action_embed", c.action_dim, c.action_embedding_size, rng),
-        mlp_(arena, "mlp", c.latent_dim, c.state_embedding_size + c.action_embedding_size,
-             c.state_decoder_layers, c.state_dim, rng) {
-    scope_.reset();
-  }
-
-  [[nodiscard]] SplitInputMlp<Scalar>& mlp() { return mlp_; }
-
-  void embed(const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions,
-             TransitionEmbedding<Scalar>& t) const {
-    t.prev_obs = prev_obs;
-    t.actions = squash_ ? Matrix<Scalar>(actions.array().tanh().matrix()) : Matrix<Scalar>(actions);
-    state_embed_.forward(t.prev_obs, t.e_prev);
-    action_embed_.forward(t.actions, t.e_action);
-    t.e.resize(t.e_prev.rows() + t.e_action.rows(), prev_obs.cols());
-    t.e << t.e_prev, t.e_action;
-  }
-
-  void backward_embedding(const TransitionEmbedding<Scalar>& t, const Matrix<Scalar>& de) {
-    Matrix<Scalar> d_prev = de.topRows(t.e_prev.rows()),
-                   d_action = de.bottomRows(t.e_action.rows());
-    state_embed_.backward(t.prev_obs, t.e_prev, d_prev);
-    action_embed_.backward(t.actions, t.e_action, d_action);
-  }
+  RewardDecoder(nn::ParameterArena<Scalar>& arena, const VaeConfig& c, Rng& rng)
+      : TransitionDecoder<Scalar>(arena, "reward_decoder", c, inputs(c), c.reward_decoder_layers, 1,
+                                  rng) {}
 
  private:
-  bool squash_;
-  std::unique_ptr<typename nn::ParameterArena<Scalar>::GroupScope> scope_;
-  FeatureExtractor<Scalar> state_embed_, action_embed_;
-  SplitInputMlp<Scalar> mlp_;
+  static std::vector<TransitionPart> inputs(const VaeConfig& c) {
+    std::vector<TransitionPart> in{TransitionPart::NextState};
+    if (c.input_action) in.push_back(TransitionPart::Action);
+    if (c.input_prev_state) in.push_back(TransitionPart::PrevState);
+    return in;
+  }
+};
+
+/// p(s_{t+1} | s_t, a_t, m): input [m; e(s_t); e(a_t)], output the next state.
+template <class Scalar>
+class StateDecoder : public TransitionDecoder<Scalar> {
+ public:
+  StateDecoder(nn::ParameterArena<Scalar>& arena, const VaeConfig& c, Rng& rng)
+      : TransitionDecoder<Scalar>(arena, "state_decoder", c,
+                                  {TransitionPart::PrevState, TransitionPart::Action},
+                                  c.state_decoder_layers, c.state_dim, rng) {}
 };
 
 /// p(task | m): an MLP on the latent sample; the task vector by MSE (Description) or the task

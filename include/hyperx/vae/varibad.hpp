@@ -101,7 +101,7 @@ class VariBad {
     }
     if (state_) {
       TransitionEmbedding<Scalar> emb;
-      state_->embed(batch.prev_obs, batch.actions, emb);
+      state_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
       Matrix<Scalar> de = Matrix<Scalar>::Zero(emb.e.rows(), emb.e.cols());
       out.state = decode(state_->mlp(), z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
                          backward ? &de : nullptr, Scalar(c.state_loss_coeff), mode);
@@ -207,7 +207,7 @@ class VariBad {
     }
     if (state_) {
       TransitionEmbedding<Scalar> emb;
-      state_->embed(prev_obs, actions, emb);
+      state_->embed(prev_obs, actions, next_obs, emb);
       err +=
           Scalar(config_.state_loss_coeff) * state_->mlp().mse_per_pair(z, emb.e, next_obs, same);
     }
