@@ -8,6 +8,11 @@ target_link_libraries(hyperx_benchmark_options INTERFACE hyperx::hyperx hyperx_p
                                                          benchmark::benchmark)
 if(HYPERX_NATIVE_BENCHMARKS AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(hyperx_benchmark_options INTERFACE -march=native)
+  # GCC 12's own AVX-512 intrinsics (_mm512_undefined_ps) trip -Wmaybe-uninitialized once
+  # inlined into Eigen's packet code (GCC bug 105593, fixed in 13): a false positive.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(hyperx_benchmark_options INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 add_executable(hyperx_kernel_benchmarks kernels.cpp)
@@ -21,7 +26,13 @@ if(OpenBLAS_FOUND)
   target_include_directories(hyperx_gemm_blas_benchmarks SYSTEM PRIVATE ${OpenBLAS_INCLUDE_DIRS})
   target_link_libraries(hyperx_gemm_blas_benchmarks PRIVATE hyperx_benchmark_options
                                                             ${OpenBLAS_LIBRARIES})
-  message(STATUS "hyperx: OpenBLAS ${OpenBLAS_VERSION} found, building hyperx_gemm_blas_benchmarks")
+  # The same kernels with Eigen's own switch EIGEN_USE_BLAS, which sends its large products to
+  # the BLAS: what an application gets by opting in, without any change to hyperx.
+  add_executable(hyperx_kernel_benchmarks_eigen_blas kernels.cpp)
+  target_compile_definitions(hyperx_kernel_benchmarks_eigen_blas PRIVATE EIGEN_USE_BLAS)
+  target_link_libraries(hyperx_kernel_benchmarks_eigen_blas PRIVATE hyperx_benchmark_options
+                                                                    ${OpenBLAS_LIBRARIES})
+  message(STATUS "hyperx: OpenBLAS ${OpenBLAS_VERSION} found, building the BLAS benchmarks")
 else()
-  message(STATUS "hyperx: OpenBLAS not found, hyperx_gemm_blas_benchmarks is not built")
+  message(STATUS "hyperx: OpenBLAS not found, the BLAS benchmarks are not built")
 endif()

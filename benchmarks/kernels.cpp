@@ -211,6 +211,11 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("eigen_simd", Eigen::SimdInstructionSetsInUse());
   benchmark::AddCustomContext("eigen_threads", std::to_string(Eigen::nbThreads()));
   benchmark::AddCustomContext("compiler", __VERSION__);
+#ifdef EIGEN_USE_BLAS
+  benchmark::AddCustomContext("eigen_products", "external BLAS (EIGEN_USE_BLAS)");
+#else
+  benchmark::AddCustomContext("eigen_products", "Eigen's own GEMM");
+#endif
   register_all();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

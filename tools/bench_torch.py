@@ -1,0 +1,248 @@
+#!/usr/bin/python3
+"""The kernel benchmarks of benchmarks/kernels.cpp, in PyTorch (float32, CPU).
+
+Same shapes and the same operations, same names, so tools/compare_benchmarks.py can put the
+two side by side. Each benchmark is warmed up, then timed in `--repetitions` runs of a fixed
+iteration count chosen so one run lasts about `--min-time` seconds; the JSON holds the median
+and every run's ns per iteration, plus the GEMM rate in GFLOP/s counted as in kernels.cpp.
+
+Run it with Debian's interpreter, which has python3-torch: /usr/bin/python3 tools/bench_torch.py
+Debian's torch calls whatever libblas.so.3 resolves to (update-alternatives); the JSON records
+the BLAS library actually mapped into the process, its thread count and core type.
+
+Differences from the hyperx benchmarks, by necessity:
+  * nn.GRU has no reset masks, so the torch GRU sequence runs without them (hyperx's do the
+    extra per-step multiply).
+  * torch is row-major. The GEMMs use torch.mm on the transposed operands (n x k times k x m),
+    which is the same memory layout as Eigen's column-major m x k times k x n and reaches
+    the BLAS as the same column-major sgemm call.
+"""
+
+import argparse
+import json
+import os
+import platform
+import re
+import statistics
+import sys
+import time
+
+
+def parse_args():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("threads", nargs="?", type=int, default=1,
+                   help="torch.set_num_threads and OPENBLAS_NUM_THREADS (default 1)")
+    p.add_argument("--blas-threads", type=int, default=0,
+                   help="OPENBLAS_NUM_THREADS if different from the torch threads (default: same)")
+    p.add_argument("--repetitions", type=int, default=5, help="timed runs per benchmark (default 5)")
+    p.add_argument("--min-time", type=float, default=0.5,
+                   help="seconds per timed run, as Google Benchmark's min time (default 0.5)")
+    p.add_argument("--warmup", type=float, default=0.3, help="seconds of warm-up (default 0.3)")
+    p.add_argument("--filter", default="", help="regular expression on benchmark names")
+    p.add_argument("--out", default="", help="write the JSON here (default: stdout only)")
+    return p.parse_args()
+
+
+ARGS = parse_args()
+# Before importing torch: the BLAS sizes its thread pool when it is loaded, and torch's
+# set_num_threads does not reach a generic (non-MKL) BLAS.
+os.environ["OPENBLAS_NUM_THREADS"] = str(ARGS.blas_threads or ARGS.threads)
+os.environ["OMP_NUM_THREADS"] = str(ARGS.threads)
+
+import ctypes  # noqa: E402
+
+import torch  # noqa: E402
+
+# Treasure Mountain preset, as benchmarks/kernels.cpp.
+ENVS, GRU_INPUT, GRU_HIDDEN, STEPS, VAE_BATCH = 16, 64, 128, 100, 15
+PPO_MINIBATCH, POLICY_WIDTHS, ADAM_PARAMS = 300, (54, 128, 128, 128), 200_000
+
+
+def gemm_flops(m, k, n):
+    return 2.0 * m * k * n
+
+
+def gru_forward_flops(steps, batch):
+    return gemm_flops(3 * GRU_HIDDEN, GRU_INPUT, steps * batch) + gemm_flops(
+        3 * GRU_HIDDEN, GRU_HIDDEN, steps * batch)
+
+
+def measure(fn):
+    """Median ns per call of fn over ARGS.repetitions runs, after a warm-up."""
+    deadline = time.perf_counter() + ARGS.warmup
+    calls = 0
+    start = time.perf_counter()
+    while True:
+        fn()
+        calls += 1
+        if time.perf_counter() >= deadline:
+            break
+    per_call = (time.perf_counter() - start) / calls
+    iterations = max(1, int(ARGS.min_time / per_call))
+    samples = []
+    for _ in range(ARGS.repetitions):
+        t0 = time.perf_counter_ns()
+        for _ in range(iterations):
+            fn()
+        samples.append((time.perf_counter_ns() - t0) / iterations)
+    return statistics.median(samples), samples, iterations
+
+
+def gemm_case(m, k, n):
+    # (n x k)(k x m): the same memory as Eigen's column-major (m x k)(k x n), see the docstring.
+    b_t = torch.rand(n, k) * 2 - 1
+    a_t = torch.rand(k, m) * 2 - 1
+    c_t = torch.empty(n, m)
+    return (lambda: torch.mm(b_t, a_t, out=c_t)), n, gemm_flops(m, k, n)
+
+
+def gru_forward_case():
+    gru = torch.nn.GRU(GRU_INPUT, GRU_HIDDEN)
+    x = (torch.rand(STEPS, VAE_BATCH, GRU_INPUT) * 2 - 1).requires_grad_()
+    h0 = torch.zeros(1, VAE_BATCH, GRU_HIDDEN)
+    # Autograd on, so the forward keeps what backward needs, as hyperx's cache does.
+    return (lambda: gru(x, h0)), STEPS * VAE_BATCH, gru_forward_flops(STEPS, VAE_BATCH)
+
+
+def gru_backward_case():
+    gru = torch.nn.GRU(GRU_INPUT, GRU_HIDDEN)
+    x = (torch.rand(STEPS, VAE_BATCH, GRU_INPUT) * 2 - 1).requires_grad_()
+    h0 = torch.zeros(1, VAE_BATCH, GRU_HIDDEN)
+    out, _ = gru(x, h0)
+    dout = torch.rand_like(out) * 2 - 1
+
+    # One forward graph, replayed: parameter gradients and dL/dx accumulate, as in hyperx.
+    def run():
+        out.backward(dout, retain_graph=True)
+
+    return run, STEPS * VAE_BATCH, 2.0 * gru_forward_flops(STEPS, VAE_BATCH)
+
+
+def gru_step_case():
+    cell = torch.nn.GRUCell(GRU_INPUT, GRU_HIDDEN)
+    x = torch.rand(ENVS, GRU_INPUT) * 2 - 1
+    state = {"h": torch.zeros(ENVS, GRU_HIDDEN)}
+
+    def run():
+        with torch.no_grad():  # acting: no graph, like Gru::step
+            state["h"] = cell(x, state["h"])
+
+    return run, ENVS, gru_forward_flops(1, ENVS)
+
+
+def mlp_case():
+    layers = []
+    for i in range(len(POLICY_WIDTHS) - 1):
+        layers += [torch.nn.Linear(POLICY_WIDTHS[i], POLICY_WIDTHS[i + 1]), torch.nn.Tanh()]
+    mlp = torch.nn.Sequential(*layers)
+    x = torch.rand(PPO_MINIBATCH, POLICY_WIDTHS[0]) * 2 - 1  # no grad: no dL/dx, as in hyperx
+    dy = torch.rand(PPO_MINIBATCH, POLICY_WIDTHS[-1]) * 2 - 1
+
+    def run():
+        mlp(x).backward(dy)
+
+    flops = 0.0
+    for i in range(len(POLICY_WIDTHS) - 1):
+        layer = gemm_flops(POLICY_WIDTHS[i + 1], POLICY_WIDTHS[i], PPO_MINIBATCH)
+        flops += 2 * layer + (layer if i > 0 else 0)
+    return run, PPO_MINIBATCH, flops
+
+
+def adam_case():
+    # One flat tensor, like hyperx's parameter arena.
+    p = torch.nn.Parameter(torch.rand(ADAM_PARAMS) * 2 - 1)
+    p.grad = (torch.rand(ADAM_PARAMS) * 2 - 1) * 1e-2
+    opt = torch.optim.Adam([p], lr=1e-3)
+    return opt.step, ADAM_PARAMS, 0.0
+
+
+CASES = [
+    ("BM_Gemm/decoder_grid_64x105x151500", lambda: gemm_case(64, 105, 151500)),
+    ("BM_Gemm/decoder_grid_32x64x151500", lambda: gemm_case(32, 64, 151500)),
+    ("BM_Gemm/gru_input_proj_384x64x1500", lambda: gemm_case(384, 64, 1500)),
+    ("BM_Gemm/gru_recurrent_step_384x128x16", lambda: gemm_case(384, 128, 16)),
+    ("BM_GruForward/I64_H128_T100_B15_masks", gru_forward_case),
+    ("BM_GruBackward/I64_H128_T100_B15_masks", gru_backward_case),
+    ("BM_GruStep/I64_H128_B16", gru_step_case),
+    ("BM_MlpForwardBackward/54x128x128x128_tanh_N300", mlp_case),
+    ("BM_AdamStep/200000_params", adam_case),
+]
+NOTES = {
+    "BM_GruForward/I64_H128_T100_B15_masks": "torch nn.GRU: no reset masks",
+    "BM_GruBackward/I64_H128_T100_B15_masks": "torch nn.GRU: no reset masks",
+    "BM_GruStep/I64_H128_B16": "torch nn.GRUCell under no_grad",
+}
+
+
+def blas_info():
+    """The BLAS shared objects mapped into this process, and OpenBLAS's own report."""
+    libs = set()
+    with open("/proc/self/maps") as maps:
+        for line in maps:
+            path = line.split()[-1] if len(line.split()) >= 6 else ""
+            if re.search(r"blas|lapack|mkl", os.path.basename(path)):
+                libs.add(path)
+    info = {"mapped_libraries": sorted(libs)}
+    for path in sorted(libs):
+        if "openblas" in os.path.basename(path):
+            lib = ctypes.CDLL(path)
+            lib.openblas_get_config.restype = ctypes.c_char_p
+            lib.openblas_get_corename.restype = ctypes.c_char_p
+            info["openblas_config"] = lib.openblas_get_config().decode()
+            info["openblas_core"] = lib.openblas_get_corename().decode()
+            info["openblas_num_threads"] = lib.openblas_get_num_threads()
+    return info
+
+
+def main():
+    torch.set_num_threads(ARGS.threads)
+    torch.manual_seed(1)
+    torch.mm(torch.rand(64, 64), torch.rand(64, 64))  # loads the BLAS before blas_info
+    # Free one 16 MB block first. glibc serves blocks above its mmap threshold (initially
+    # 128 KiB) with fresh mmap pages and raises the threshold when such a block is freed; until
+    # then every 800 KB temporary of torch's Adam costs page faults (measured: ~4 ms instead of
+    # ~0.2 ms per step). Any real training process has long passed this point.
+    del_me = torch.empty(4 << 20)
+    del_me.fill_(0)
+    del del_me
+    pattern = re.compile(ARGS.filter)
+    results = []
+    for name, make in CASES:
+        if not pattern.search(name):
+            continue
+        fn, items, flops = make()
+        median, samples, iterations = measure(fn)
+        entry = {"name": name, "median_ns": median, "samples_ns": samples,
+                 "iterations": iterations, "items_per_second": items / (median * 1e-9)}
+        if flops > 0:
+            entry["GFLOP_per_s"] = flops / median  # flop per ns = GFLOP/s
+        if name in NOTES:
+            entry["note"] = NOTES[name]
+        results.append(entry)
+        rate = f"  {entry['GFLOP_per_s']:8.2f} GFLOP/s" if flops > 0 else ""
+        print(f"{name:<52} {median / 1e3:12.1f} us{rate}", file=sys.stderr)
+    with open("/proc/loadavg") as f:
+        load = f.read().split()[:3]
+    report = {
+        "context": {
+            "torch_version": torch.__version__,
+            "python": sys.executable + " " + platform.python_version(),
+            "torch_num_threads": torch.get_num_threads(),
+            "requested_threads": ARGS.threads,
+            "repetitions": ARGS.repetitions,
+            "min_time_s": ARGS.min_time,
+            "load_avg": load,
+            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "blas": blas_info(),
+        },
+        "benchmarks": results,
+    }
+    text = json.dumps(report, indent=2)
+    if ARGS.out:
+        with open(ARGS.out, "w") as f:
+            f.write(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
