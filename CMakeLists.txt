@@ -30,6 +30,16 @@ target_compile_options(hyperx_project_options INTERFACE
 if(HYPERX_NATIVE)
   target_compile_options(hyperx_project_options INTERFACE -march=native)
 endif()
+# GCC 12's own AVX-512 intrinsics (_mm512_undefined_ps) trip -W(maybe-)uninitialized once
+# inlined into Eigen's packet code (GCC bug 105593, fixed in 13): a false positive that
+# -Werror would turn into a failed build wherever -march=native enables AVX-512.
+if((HYPERX_NATIVE OR HYPERX_NATIVE_BENCHMARKS) AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
+   AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  set(HYPERX_GCC12_AVX512_WORKAROUND -Wno-maybe-uninitialized -Wno-uninitialized)
+endif()
+if(HYPERX_NATIVE AND HYPERX_GCC12_AVX512_WORKAROUND)
+  target_compile_options(hyperx_project_options INTERFACE ${HYPERX_GCC12_AVX512_WORKAROUND})
+endif()
 
 # ---- install + package config ------------------------------------------------------------
 install(TARGETS hyperx EXPORT hyperxTargets)

@@ -8,15 +8,20 @@ target_link_libraries(hyperx_benchmark_options INTERFACE hyperx::hyperx hyperx_p
                                                          benchmark::benchmark)
 if(HYPERX_NATIVE_BENCHMARKS AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(hyperx_benchmark_options INTERFACE -march=native)
-  # GCC 12's own AVX-512 intrinsics (_mm512_undefined_ps) trip -Wmaybe-uninitialized once
-  # inlined into Eigen's packet code (GCC bug 105593, fixed in 13): a false positive.
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    target_compile_options(hyperx_benchmark_options INTERFACE -Wno-maybe-uninitialized)
-  endif()
+  # See HYPERX_GCC12_AVX512_WORKAROUND in the top-level CMakeLists.txt.
+  target_compile_options(hyperx_benchmark_options INTERFACE ${HYPERX_GCC12_AVX512_WORKAROUND})
 endif()
 
 add_executable(hyperx_kernel_benchmarks kernels.cpp)
 target_link_libraries(hyperx_kernel_benchmarks PRIVATE hyperx_benchmark_options)
+
+# The belief model's update, encoder step and re-encoding at the Treasure Mountain preset.
+add_executable(hyperx_vae_benchmarks vae_update.cpp)
+target_link_libraries(hyperx_vae_benchmarks PRIVATE hyperx_benchmark_options)
+
+# Environment steps per second through VecEnv (N = 16, one thread).
+add_executable(hyperx_env_benchmarks env_steps.cpp)
+target_link_libraries(hyperx_env_benchmarks PRIVATE hyperx_benchmark_options)
 
 # Eigen GEMM against OpenBLAS sgemm at the same shapes: the evidence for not depending on an
 # external BLAS. Optional, built only where OpenBLAS (Debian: libopenblas-dev) is installed.

@@ -192,7 +192,11 @@ class Gru {
                     x.cols(), " or empty, got 1x", masks.size());
   }
 
-  static Scalar sigmoid(Scalar a) { return Scalar(1) / (Scalar(1) + std::exp(-a)); }
+  /// sigmoid(a) = 1 / (1 + exp(-a)), element-wise and vectorised.
+  template <class Derived>
+  static auto sigmoid(const Eigen::MatrixBase<Derived>& a) {
+    return (Scalar(1) + (-a.array()).exp()).inverse().matrix();
+  }
 
   /// The gate equations for one step from the two projections gi = W_ih x + b_ih and
   /// gh = W_hh h + b_hh; writes the gates (for backward) and the new state.
@@ -200,8 +204,8 @@ class Gru {
   void cell(const Gi& gi, const Gh& gh, const Hp& hp, R&& r, Z&& z, N&& n, Hn&& hn,
             Out&& out) const {
     const Index H = hidden_size(), B = hp.cols();
-    r = (gi.topRows(H) + gh.topRows(H)).unaryExpr(&Gru::sigmoid);
-    z = (gi.middleRows(H, H) + gh.middleRows(H, H)).unaryExpr(&Gru::sigmoid);
+    r = sigmoid(gi.topRows(H) + gh.topRows(H));
+    z = sigmoid(gi.middleRows(H, H) + gh.middleRows(H, H));
     hn = gh.bottomRows(H);
     n = (gi.bottomRows(H).array() + r.array() * hn.array()).tanh().matrix();
     out = ((Scalar(1) - z.array()) * n.array() + z.array() * hp.array()).matrix();
