@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 include(GoogleTest)
 
 # Few, focused executables: header-only templates compile slowly.
@@ -46,7 +47,8 @@ target_link_libraries(hyperx_rl_tests PRIVATE nlohmann_json::nlohmann_json)
 hyperx_add_test(hyperx_rl_learning_tests rl/test_ppo_learning.cpp LABELS slow)
 
 # bonus/: random prior functions, novelty and error bonuses, composition.
-hyperx_add_test(hyperx_bonus_tests bonus/test_bonus.cpp)
+hyperx_add_test(hyperx_bonus_tests bonus/test_bonus.cpp bonus/test_rnd_fixture.cpp)
+target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
