@@ -19,29 +19,17 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/fixture.hpp"
+
 #include <hyperx/bonus/rnd.hpp>
 
 namespace hyperx::bonus {
 namespace {
 
-using Json = nlohmann::json;
+using namespace hyperx::test::fixture;
+
 using Mat = Matrix<float>;
 using Arena = nn::ParameterArena<float>;
-
-constexpr double kTolerance = 1e-5;
-
-void require(bool condition, const std::string& message) {
-  if (!condition) throw std::runtime_error(message);
-}
-
-/// Parses tests/data/<file>. A missing or malformed fixture throws, which fails the test.
-Json load_fixture(const std::string& file) {
-  const std::string path = std::string(HYPERX_TEST_DATA_DIR) + "/" + file;
-  std::ifstream in(path);
-  require(in.good(), "cannot open fixture " + path +
-                         " (regenerate with /usr/bin/python3 tools/make_rnd_fixture.py)");
-  return Json::parse(in);
-}
 
 /// A (rows, cols) nested list as a rows x cols matrix, or a 1-D list as a column.
 Mat tensor(const Json& j) {
@@ -60,7 +48,7 @@ Mat tensor(const Json& j) {
   return m;
 }
 
-/// A torch batch (B, F) as F x B.
+/// A torch batch (B, F) as F x B; a 1-D list (B) as 1 x B.
 Mat batch(const Json& j) { return tensor(j).transpose(); }
 
 /// The fixture's {"state": (B, 2), "belief": (B, 6)} as the ensemble's two input parts.
@@ -75,35 +63,13 @@ struct Worst {
   }
 };
 
-/// |got - want| <= 1e-5 * max(1, |want|) for every entry; the message names the worst entry.
+/// fixture::matches, keeping the case's worst scaled error in `worst_of`.
 testing::AssertionResult matches(const std::string& what, const Mat& got, const Mat& want,
                                  Worst& worst_of) {
-  if (got.rows() != want.rows() || got.cols() != want.cols())
-    return testing::AssertionFailure() << what << ": shape " << got.rows() << "x" << got.cols()
-                                       << ", torch has " << want.rows() << "x" << want.cols();
-  double worst = -1;
-  Index wr = 0, wc = 0;
-  for (Index c = 0; c < got.cols(); ++c)
-    for (Index r = 0; r < got.rows(); ++r) {
-      const double g = got(r, c), w = want(r, c);
-      double e = std::abs(g - w) / std::max(1.0, std::abs(w));
-      if (std::isnan(e)) e = std::numeric_limits<double>::infinity();
-      if (e > worst) {
-        worst = e;
-        wr = r;
-        wc = c;
-      }
-    }
-  std::ostringstream worst_text;
-  worst_text << std::scientific << std::setprecision(2) << worst;
-  testing::Test::RecordProperty(what, worst_text.str());
+  double worst = 0;
+  testing::AssertionResult r = hyperx::test::fixture::matches(what, got, want, &worst);
   if (worst > worst_of.value) worst_of = {worst, what};
-  if (worst <= kTolerance) return testing::AssertionSuccess();
-  std::ostringstream message;
-  message << what << ": worst entry (" << wr << ", " << wc << ") is " << std::setprecision(9)
-          << got(wr, wc) << ", torch has " << want(wr, wc) << " (scaled error " << worst_text.str()
-          << " > " << kTolerance << ")";
-  return testing::AssertionFailure() << message.str();
+  return r;
 }
 
 testing::AssertionResult matches(const std::string& what, double got, double want,
@@ -157,7 +123,7 @@ const Json& find_case(const Json& f, const std::string& name) {
 }
 
 void check_case(const std::string& name) {
-  const Json f = load_fixture("rnd.json");
+  const Json f = load_fixture("rnd.json", "tools/make_rnd_fixture.py");
   const Json& c = find_case(f, name);
   const BonusConfig config = config_of(c.at("config"));
   RndEnsemble<float> rnd(config, c.at("config").at("part_dims").get<std::vector<Index>>(), 0);

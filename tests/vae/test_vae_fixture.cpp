@@ -19,103 +19,26 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/fixture.hpp"
+
 #include <hyperx/vae.hpp>
 
 namespace {
 
+using namespace hyperx::test::fixture;
+
 using hyperx::Index;
-using Json = nlohmann::json;
 using Mat = hyperx::Matrix<float>;
 using Vec = hyperx::Vector<float>;
 namespace vae = hyperx::vae;
 
-constexpr double kTolerance = 1e-5;
-
-void require(bool condition, const std::string& message) {
-  if (!condition) throw std::runtime_error(message);
-}
-
-/// Parses tests/data/<file>. A missing or malformed fixture throws, which fails the test.
-Json load_fixture(const std::string& file) {
-  const std::string path = std::string(HYPERX_TEST_DATA_DIR) + "/" + file;
-  std::ifstream in(path);
-  require(in.good(), "cannot open fixture " + path +
-                         " (regenerate with /usr/bin/python3 tools/make_vae_fixture.py)");
-  return Json::parse(in);
-}
-
-/// A (rows, cols) nested list as a rows x cols matrix.
-Mat matrix(const Json& j) {
-  require(j.is_array() && !j.empty() && j.at(0).is_array(), "expected a non-empty 2-D list");
-  const auto rows = j.size(), cols = j.at(0).size();
-  Mat m(static_cast<Index>(rows), static_cast<Index>(cols));
-  for (std::size_t r = 0; r < rows; ++r) {
-    require(j.at(r).size() == cols, "ragged 2-D list");
-    for (std::size_t c = 0; c < cols; ++c)
-      m(static_cast<Index>(r), static_cast<Index>(c)) = j.at(r).at(c).get<float>();
-  }
-  return m;
-}
-
-/// A 1-D list as a column vector.
-Vec vector(const Json& j) {
-  require(j.is_array() && !j.empty() && !j.at(0).is_array(), "expected a non-empty 1-D list");
-  Vec v(static_cast<Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v(static_cast<Index>(i)) = j.at(i).get<float>();
-  return v;
-}
-
-/// A torch batch (B, F) as F x B.
-Mat batch(const Json& j) { return matrix(j).transpose(); }
-
-/// A torch sequence (T, B, F) as F x TB, column t * B + b.
-Mat sequence(const Json& j) {
-  require(j.is_array() && !j.empty(), "expected a non-empty 3-D list");
-  const Index T = static_cast<Index>(j.size());
-  const Mat first = batch(j.at(0));
-  const Index F = first.rows(), B = first.cols();
-  Mat m(F, T * B);
-  for (Index t = 0; t < T; ++t) {
-    const Mat step = batch(j.at(static_cast<std::size_t>(t)));
-    require(step.rows() == F && step.cols() == B, "ragged 3-D list");
-    m.middleCols(t * B, B) = step;
-  }
-  return m;
-}
-
-/// A torch parameter (1-D bias or 2-D weight) in the arena's shape (N x 1 or out x in).
-Mat parameter(const Json& j) { return j.at(0).is_array() ? matrix(j) : Mat(vector(j)); }
-
-/// |got - want| <= 1e-5 * max(1, |want|) for every entry. The message names the worst entry;
-/// the worst scaled error is recorded as a test property and folded into `case_worst`.
+/// fixture::matches, folding the worst scaled error into `case_worst`.
 testing::AssertionResult matches(const std::string& what, const Mat& got, const Mat& want,
                                  double& case_worst) {
-  if (got.rows() != want.rows() || got.cols() != want.cols())
-    return testing::AssertionFailure() << what << ": shape " << got.rows() << "x" << got.cols()
-                                       << ", torch has " << want.rows() << "x" << want.cols();
-  double worst = -1;
-  Index wr = 0, wc = 0;
-  for (Index c = 0; c < got.cols(); ++c)
-    for (Index r = 0; r < got.rows(); ++r) {
-      const double g = got(r, c), w = want(r, c);
-      double e = std::abs(g - w) / std::max(1.0, std::abs(w));
-      if (std::isnan(e)) e = std::numeric_limits<double>::infinity();
-      if (e > worst) {
-        worst = e;
-        wr = r;
-        wc = c;
-      }
-    }
+  double worst = 0;
+  testing::AssertionResult r = hyperx::test::fixture::matches(what, got, want, &worst);
   case_worst = std::max(case_worst, worst);
-  std::ostringstream worst_text;
-  worst_text << std::scientific << std::setprecision(2) << worst;
-  testing::Test::RecordProperty(what, worst_text.str());
-  if (worst <= kTolerance) return testing::AssertionSuccess();
-  std::ostringstream message;
-  message << what << ": worst entry (" << wr << ", " << wc << ") is " << std::setprecision(9)
-          << got(wr, wc) << ", torch has " << want(wr, wc) << " (scaled error " << worst_text.str()
-          << " > " << kTolerance << ")";
-  return testing::AssertionFailure() << message.str();
+  return r;
 }
 
 std::vector<Index> widths(const Json& j) { return j.get<std::vector<Index>>(); }
@@ -213,7 +136,7 @@ void expect_losses(const vae::ElboLosses& l, const Json& want, const std::string
 /// One case: the ELBO with gradients on the factorised grid (the default) and on the naive
 /// one, and without gradients, all against torch.
 void check_case(const std::string& name) {
-  const Json f = load_fixture("vae_elbo.json");
+  const Json f = load_fixture("vae_elbo.json", "tools/make_vae_fixture.py");
   const Json& c = find_case(f.at("cases"), name);
   const vae::VaeConfig config = config_from(c.at("config"));
   const vae::TrajectoryBatch<float> data = batch_from(c, config);

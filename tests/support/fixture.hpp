@@ -1,0 +1,134 @@
+// Reading the PyTorch fixtures (tests/data/*.json, written by the tools/make_*fixture*.py
+// scripts) and comparing with them. Tensors are stored in torch's layout: (B, F) for a batch,
+// (T, B, F) for a sequence; hyperx is features x batch with time-major columns t * B + b.
+#pragma once
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <hyperx/core/types.hpp>
+
+namespace hyperx::test::fixture {
+
+using Json = nlohmann::json;
+using Mat = Matrix<float>;
+using Vec = Vector<float>;
+using RowVec = RowVector<float>;
+
+/// The tolerance of every fixture comparison: |got - want| <= 1e-5 * max(1, |want|).
+inline constexpr double kTolerance = 1e-5;
+
+inline void require(bool condition, const std::string& message) {
+  if (!condition) throw std::runtime_error(message);
+}
+
+/// Parses tests/data/<file>. A missing or malformed fixture throws, which fails the test.
+inline Json load_fixture(const std::string& file,
+                         const std::string& generator = "tools/make_fixtures.py") {
+  const std::string path = std::string(HYPERX_TEST_DATA_DIR) + "/" + file;
+  std::ifstream in(path);
+  require(in.good(),
+          "cannot open fixture " + path + " (regenerate with /usr/bin/python3 " + generator + ")");
+  return Json::parse(in);
+}
+
+/// A (rows, cols) nested list as a rows x cols matrix.
+inline Mat matrix(const Json& j) {
+  require(j.is_array() && !j.empty() && j.at(0).is_array(), "expected a non-empty 2-D list");
+  const auto rows = j.size(), cols = j.at(0).size();
+  Mat m(static_cast<Index>(rows), static_cast<Index>(cols));
+  for (std::size_t r = 0; r < rows; ++r) {
+    require(j.at(r).size() == cols, "ragged 2-D list");
+    for (std::size_t c = 0; c < cols; ++c) m(Index(r), Index(c)) = j.at(r).at(c).get<float>();
+  }
+  return m;
+}
+
+/// A 1-D list as a column vector.
+inline Vec vector(const Json& j) {
+  require(j.is_array() && !j.empty() && !j.at(0).is_array(), "expected a non-empty 1-D list");
+  Vec v(static_cast<Index>(j.size()));
+  for (std::size_t i = 0; i < j.size(); ++i) v(Index(i)) = j.at(i).get<float>();
+  return v;
+}
+
+/// A 1-D list as a column vector of doubles (running statistics are kept in double).
+inline Vector<double> vector_double(const Json& j) {
+  require(j.is_array() && !j.empty(), "expected a non-empty 1-D list");
+  Vector<double> v(static_cast<Index>(j.size()));
+  for (std::size_t i = 0; i < j.size(); ++i) v(Index(i)) = j.at(i).get<double>();
+  return v;
+}
+
+inline RowVec row(const Json& j) { return vector(j).transpose(); }
+
+/// A torch batch (B, F) as F x B.
+inline Mat batch(const Json& j) { return matrix(j).transpose(); }
+
+/// A torch sequence (T, B, F) as F x TB, column t * B + b.
+inline Mat sequence(const Json& j) {
+  require(j.is_array() && !j.empty(), "expected a non-empty 3-D list");
+  const Index T = static_cast<Index>(j.size());
+  const Mat first = batch(j.at(0));
+  const Index F = first.rows(), B = first.cols();
+  Mat m(F, T * B);
+  for (Index t = 0; t < T; ++t) {
+    const Mat step = batch(j.at(static_cast<std::size_t>(t)));
+    require(step.rows() == F && step.cols() == B, "ragged 3-D list");
+    m.middleCols(t * B, B) = step;
+  }
+  return m;
+}
+
+/// A torch parameter (1-D bias or 2-D weight) in the arena's shape (N x 1 or out x in).
+inline Mat parameter(const Json& j) { return j.at(0).is_array() ? matrix(j) : Mat(vector(j)); }
+
+/// The worst scaled error |got - want| / max(1, |want|) over all entries (NaN counts as
+/// infinite), and where it is.
+struct WorstEntry {
+  double error = -1;
+  Index row = 0, col = 0;
+};
+inline WorstEntry worst_entry(const Mat& got, const Mat& want) {
+  WorstEntry w;
+  for (Index c = 0; c < got.cols(); ++c)
+    for (Index r = 0; r < got.rows(); ++r) {
+      const double g = got(r, c), x = want(r, c);
+      double e = std::abs(g - x) / std::max(1.0, std::abs(x));
+      if (std::isnan(e)) e = std::numeric_limits<double>::infinity();
+      if (e > w.error) w = {e, r, c};
+    }
+  return w;
+}
+
+/// |got - want| <= kTolerance * max(1, |want|) for every entry. The message names the worst
+/// entry; its scaled error is recorded as a test property (see --gtest_output=json) and, when
+/// `worst` is not null, stored there.
+inline testing::AssertionResult matches(const std::string& what, const Mat& got, const Mat& want,
+                                        double* worst = nullptr) {
+  if (got.rows() != want.rows() || got.cols() != want.cols())
+    return testing::AssertionFailure() << what << ": shape " << got.rows() << "x" << got.cols()
+                                       << ", torch has " << want.rows() << "x" << want.cols();
+  const WorstEntry w = worst_entry(got, want);
+  if (worst) *worst = w.error;
+  std::ostringstream text;
+  text << std::scientific << std::setprecision(2) << w.error;
+  testing::Test::RecordProperty(what, text.str());
+  if (w.error <= kTolerance) return testing::AssertionSuccess();
+  // Formatted here: gtest's own stream would print every float with 17 digits.
+  std::ostringstream message;
+  message << what << ": worst entry (" << w.row << ", " << w.col << ") is " << std::setprecision(9)
+          << got(w.row, w.col) << ", torch has " << want(w.row, w.col) << " (scaled error "
+          << text.str() << " > " << kTolerance << ")";
+  return testing::AssertionFailure() << message.str();
+}
+
+}  // namespace hyperx::test::fixture
