@@ -80,12 +80,17 @@ def dump(value, indent=0):
     """Compact but readable JSON: one line per innermost list, one line per dict key."""
     pad = "  " * indent
     if isinstance(value, dict):
-        items = [f'{pad}  {json.dumps(k)}: {dump(v, indent + 1)}' for k, v in value.items()]
+        items = [f"{pad}  {json.dumps(k)}: {dump(v, indent + 1)}" for k, v in value.items()]
         return "{\n" + ",\n".join(items) + "\n" + pad + "}"
     if isinstance(value, list):
         if all(not isinstance(v, (list, dict)) for v in value):
-            return "[" + ", ".join(number(v) for v in value) + "]"
-        return "[\n" + ",\n".join(pad + "  " + dump(v, indent + 1) for v in value) + "\n" + pad + "]"
+            return "[" + ", ".join(dump(v) for v in value) + "]"
+        inner = ",\n".join(pad + "  " + dump(v, indent + 1) for v in value)
+        return "[\n" + inner + "\n" + pad + "]"
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, str):
         return json.dumps(value)
     return number(value)

@@ -59,7 +59,7 @@ import torch.nn.functional as F
 from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_fixtures import number, plain  # noqa: E402  (the fixtures' exact float32 text)
+from make_fixtures import dump, number, plain  # noqa: E402  (the fixtures' exact float32 text)
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 FILE = "ppo_update.json"
@@ -74,26 +74,6 @@ PPO = {"clip_param": 0.1, "value_loss_coef": 0.5, "entropy_coef": 0.01, "max_gra
        "lr": 7e-4, "eps": 1e-8}
 
 INPUTS = ("state", "latent", "belief", "task")
-
-
-def dump(value, indent=0):
-    """make_fixtures.dump, also writing booleans and null."""
-    pad = "  " * indent
-    if isinstance(value, dict):
-        items = [f"{pad}  {json.dumps(k)}: {dump(v, indent + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
-    if isinstance(value, list):
-        if all(not isinstance(v, (list, dict)) for v in value):
-            return "[" + ", ".join(dump(v) for v in value) + "]"
-        inner = ",\n".join(pad + "  " + dump(v, indent + 1) for v in value)
-        return "[\n" + inner + "\n" + pad + "]"
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    return number(value)
 
 
 def policy_config(discrete):

@@ -57,7 +57,7 @@ import torch.nn.functional as F
 from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_fixtures import number, plain  # noqa: E402  (the fixtures' exact float32 text)
+from make_fixtures import dump, number, plain  # noqa: E402  (the fixtures' exact float32 text)
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 FILE = "rnd.json"
@@ -84,23 +84,6 @@ BASE_CONFIG = {
     "lr_rpf": 1e-4,
     "adam_eps": 1e-8,
 }
-
-
-def dump(value, indent=0):
-    """make_fixtures.dump, also writing booleans."""
-    pad = "  " * indent
-    if isinstance(value, dict):
-        items = [f"{pad}  {json.dumps(k)}: {dump(v, indent + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
-    if isinstance(value, list):
-        if all(not isinstance(v, (list, dict)) for v in value):
-            return "[" + ", ".join(dump(v) for v in value) + "]"
-        return "[\n" + ",\n".join(pad + "  " + dump(v, indent + 1) for v in value) + "\n" + pad + "]"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    return number(value)
 
 
 # ---- the two networks -----------------------------------------------------------------------

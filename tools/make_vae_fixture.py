@@ -61,7 +61,7 @@ import torch.nn.functional as F
 from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_fixtures import number, plain  # noqa: E402  (the fixtures' exact float32 text)
+from make_fixtures import dump, number, plain  # noqa: E402  (the fixtures' exact float32 text)
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 FILE = "vae_elbo.json"
@@ -70,23 +70,6 @@ LAYOUT = ("torch layout: weights are (out, in), sequences (T, B, F), eps (T + 1,
 
 FLOAT64_AGREEMENT = 1e-6  # |f32 - f64| <= this * max(1, |f64|) for every stored result
 RELU_MARGIN = 1e-4        # every ReLU pre-activation at least this far from 0
-
-
-def dump(value, indent=0):
-    """make_fixtures.dump, also writing booleans (the configurations have flags)."""
-    pad = "  " * indent
-    if isinstance(value, dict):
-        items = [f"{pad}  {json.dumps(k)}: {dump(v, indent + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
-    if isinstance(value, list):
-        if all(not isinstance(v, (list, dict)) for v in value):
-            return "[" + ", ".join(dump(v) for v in value) + "]"
-        return "[\n" + ",\n".join(pad + "  " + dump(v, indent + 1) for v in value) + "\n" + pad + "]"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    return number(value)
 
 
 # ---- the model (the reference's architecture) ---------------------------------------------
