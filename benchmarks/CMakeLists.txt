@@ -19,6 +19,14 @@ target_link_libraries(hyperx_kernel_benchmarks PRIVATE hyperx_benchmark_options)
 add_executable(hyperx_vae_benchmarks vae_update.cpp)
 target_link_libraries(hyperx_vae_benchmarks PRIVATE hyperx_benchmark_options)
 
+# One PPO update (2400 samples, 2 epochs x 8 minibatches) and acting for 16 environments.
+add_executable(hyperx_ppo_benchmarks ppo_update.cpp)
+target_link_libraries(hyperx_ppo_benchmarks PRIVATE hyperx_benchmark_options)
+
+# The hyper-state bonus for one rollout batch (2400 hyper-states) and one predictor update.
+add_executable(hyperx_bonus_benchmarks bonus.cpp)
+target_link_libraries(hyperx_bonus_benchmarks PRIVATE hyperx_benchmark_options)
+
 # Environment steps per second through VecEnv (N = 16, one thread).
 add_executable(hyperx_env_benchmarks env_steps.cpp)
 target_link_libraries(hyperx_env_benchmarks PRIVATE hyperx_benchmark_options)
