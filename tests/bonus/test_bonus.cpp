@@ -205,5 +205,30 @@ TEST(HyperStateNovelty, RewardsHyperStatesAndTrainsFromTheBeliefModelsBuffer) {
   EXPECT_NE(hx.inner().part<0>().inner().rnd().predictor_parameters().values(), before);
 }
 
+TEST(HyperStateNovelty, WithoutABeliefModelTrainsFromItsRingOfSeenHyperStatesAtTheSetFrequency) {
+  BonusConfig c = small_config();
+  c.rpf_batch_size = 8;
+  c.rpf_update_frequency = 2;
+  c.size_rpf_buffer = 5;
+  HyperStateNovelty<float> novelty(c, {2, 4, 1}, 7);
+  Rng rng(8);
+  EXPECT_THROW(novelty.update(0, no_model, rng), Error);  // nothing seen yet
+  BonusBatch<float> b;
+  b.num_envs = 1;
+  b.next_states = uniform(2, 7, -1, 1, rng);
+  b.beliefs = {uniform(2, 7, -1, 1, rng), uniform(2, 7, -1, 1, rng)};
+  b.done = RowVector<double>::Zero(7);
+  novelty.reward(b, no_model, rng);
+  EXPECT_EQ(novelty.seen().size(), 5);  // a ring of 5: the oldest 2 were overwritten
+  const Vector<float> p0 = novelty.rnd().predictor_parameters().values();
+  novelty.update(0, no_model, rng);  // call 0: trains
+  const Vector<float> p1 = novelty.rnd().predictor_parameters().values();
+  novelty.update(0, no_model, rng);  // call 1: skipped (frequency 2)
+  EXPECT_NE(p1, p0);
+  EXPECT_EQ(novelty.rnd().predictor_parameters().values(), p1);
+  novelty.update(0, no_model, rng);  // call 2: trains
+  EXPECT_NE(novelty.rnd().predictor_parameters().values(), p1);
+}
+
 }  // namespace
 }  // namespace hyperx::bonus

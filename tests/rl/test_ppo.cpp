@@ -56,6 +56,15 @@ TEST(RolloutStorage, MinibatchesCoverEverySampleOnceAndDropTheRemainder) {
   }
   EXPECT_EQ(seen.size(), 12u);
   EXPECT_THROW((void)s.minibatches(16, rng), Error);
+  // The states a step reached, before any reset, are kept beside the next inputs.
+  EXPECT_THROW(s.set_next_states(Mat::Zero(2, 3)), Error);  // no step yet
+  PolicyInput<double> in;
+  in.state = Mat::Constant(2, 3, 5.0);  // e.g. the first observation after a reset
+  s.insert(in, Mat::Zero(1, 3), RowVec::Zero(3), RowVec::Zero(3), RowVec::Zero(3), RowVec::Zero(3),
+           RowVec::Ones(3), RowVec::Ones(3));
+  s.set_next_states(Mat::Constant(2, 3, 7.0));
+  EXPECT_EQ(Mat(s.next_states.leftCols(3)), Mat::Constant(2, 3, 7.0));
+  EXPECT_EQ(Mat(s.inputs.state.middleCols(3, 3)), Mat::Constant(2, 3, 5.0));
 }
 
 PolicyConfig gradient_config(bool discrete) {

@@ -26,7 +26,8 @@ struct BonusConfig {
   double rpf_aleatoric_noise = 0.0;      ///< sigma_A^2 (eq. 8)
   double lr_rpf = 1e-4;
   Index rpf_batch_size = 128;
-  Index rpf_update_frequency = 1;                      ///< iterations between predictor updates
+  Index rpf_update_frequency = 1;  ///< iterations between predictor updates
+  Index size_rpf_buffer = 10000;   ///< hyper-states kept when beliefs are not re-encoded
   std::optional<std::vector<Index>> state_expl_idx{};  ///< state dims the novelty bonus sees
 
   // -- normalisation, weights, annealing -------------------------------------------------------
@@ -61,6 +62,8 @@ struct BonusConfig {
     detail::require(lr_rpf > 0, "BonusConfig.lr_rpf: expected > 0, got ", lr_rpf);
     detail::require(rpf_batch_size > 0, "BonusConfig.rpf_batch_size: expected > 0, got ",
                     rpf_batch_size);
+    detail::require(size_rpf_buffer > 0, "BonusConfig.size_rpf_buffer: expected > 0, got ",
+                    size_rpf_buffer);
     detail::require(rpf_update_frequency > 0,
                     "BonusConfig.rpf_update_frequency: expected > 0, got ", rpf_update_frequency);
     detail::require(gamma >= 0 && gamma <= 1, "BonusConfig.gamma: expected a value in [0, 1], got ",

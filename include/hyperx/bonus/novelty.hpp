@@ -6,6 +6,7 @@
 #include <string>
 
 #include "hyperx/bonus/bonus_batch.hpp"
+#include "hyperx/bonus/hyper_state_buffer.hpp"
 #include "hyperx/bonus/rnd.hpp"
 
 namespace hyperx::bonus {
@@ -14,9 +15,11 @@ enum class NoveltyOf { HyperState, State, Belief };
 
 /// r(s+) from an RndEnsemble on (s restricted to state_expl_idx, b), on s, or on b.
 ///
-/// The predictor trains on hyper-states from the belief model's trajectory buffer, their
-/// beliefs recomputed with the current encoder, as the reference does: floor(sqrt(batch))
-/// steps from each of floor(batch / floor(sqrt(batch))) trajectories (11 x 11 = 121 for 128).
+/// The predictor trains every rpf_update_frequency calls of `update`. With a belief model, on
+/// hyper-states from its trajectory buffer with the beliefs recomputed by the current encoder,
+/// as the reference does: floor(sqrt(batch)) steps from each of floor(batch / floor(sqrt(batch)))
+/// trajectories (11 x 11 = 121 for 128). Without one (beliefs from an oracle), on rpf_batch_size
+/// hyper-states drawn uniformly from a ring of the last size_rpf_buffer ones seen.
 template <class Scalar, NoveltyOf What>
 class Novelty {
  public:
@@ -25,9 +28,13 @@ class Novelty {
                                                                     : "belief";
 
   Novelty(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
-      : config_(c), state_idx_(state_indices(c, d)), rnd_(c, part_dims(c, d), seed) {
+      : config_(c),
+        state_idx_(state_indices(c, d)),
+        rnd_(c, part_dims(c, d), seed),
+        seen_(c.size_rpf_buffer, d.state_dim, std::max<Index>(d.belief_dim, 1)) {
     detail::require(What == NoveltyOf::State || d.belief_dim > 0, "Novelty(", name,
                     "): the belief dimension must be positive, got ", d.belief_dim);
+    belief_dim_ = d.belief_dim;
   }
 
   [[nodiscard]] static double weight(const BonusConfig& c) {
@@ -40,18 +47,34 @@ class Novelty {
   /// The raw bonus of every hyper-state of the batch; updates the input normalisation first
   /// (the reference does so with every rollout).
   BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>*, Rng&) {
-    const InputParts<Scalar> x = parts(batch.next_states, batch.belief_vectors());
+    const Matrix<Scalar> beliefs = batch.belief_vectors();
+    const InputParts<Scalar> x = parts(batch.next_states, beliefs);
     rnd_.update_normalisation(x);
+    if (belief_dim_ > 0)
+      seen_.add(batch.next_states, beliefs);
+    else
+      seen_.add(batch.next_states, Matrix<Scalar>::Zero(1, batch.size()));
     BonusValue<Scalar> v;
     v.total = rnd_.bonus(x);
     v.parts.emplace_back(std::string(name) + "_raw", v.total);
     return v;
   }
 
-  /// One predictor step on a batch drawn from the belief model's trajectory buffer.
+  /// One predictor step every rpf_update_frequency calls (the class comment says on what); a
+  /// call that fails does not count.
   void update(double, vae::VariBad<Scalar>* model, Rng& rng) {
-    detail::require(model != nullptr, "Novelty(", name,
-                    ")::update: needs the belief model for its buffer");
+    if (calls_ % config_.rpf_update_frequency != 0) {
+      ++calls_;
+      return;
+    }
+    if (!model) {
+      detail::require(seen_.size() > 0, "Novelty(", name, ")::update: no hyper-states seen yet");
+      Matrix<Scalar> s, bel;
+      seen_.sample(config_.rpf_batch_size, rng, s, bel);
+      last_loss_ = rnd_.update(parts(s, bel));
+      ++calls_;
+      return;
+    }
     const Index per_traj = std::max<Index>(1, Index(std::sqrt(double(config_.rpf_batch_size))));
     const Index trajs = std::max<Index>(1, config_.rpf_batch_size / per_traj);
     const auto batch = model->buffer().sample(trajs, rng);
@@ -73,9 +96,11 @@ class Novelty {
       bel.col(Index(j)) << q.mean.col(steps[j] + B), q.logvar.col(steps[j] + B);
     }
     last_loss_ = rnd_.update(parts(s, bel));
+    ++calls_;
   }
 
   [[nodiscard]] Scalar last_loss() const { return last_loss_; }
+  [[nodiscard]] const HyperStateBuffer<Scalar>& seen() const { return seen_; }
 
  private:
   static std::vector<Index> state_indices(const BonusConfig& c, const BonusDims& d) {
@@ -108,6 +133,9 @@ class Novelty {
   BonusConfig config_;
   std::vector<Index> state_idx_;
   RndEnsemble<Scalar> rnd_;
+  HyperStateBuffer<Scalar> seen_;
+  Index belief_dim_ = 0;
+  long long calls_ = 0;
   Scalar last_loss_ = 0;
 };
 

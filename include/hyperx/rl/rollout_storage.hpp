@@ -32,6 +32,8 @@ class RolloutStorage {
     actions = Matrix<Scalar>::Zero(policy.discrete ? 1 : policy.action_dim, T_ * N_);
     rewards_raw = RowVector<Scalar>::Zero(T_ * N_);
     rewards_normalised = RowVector<Scalar>::Zero(T_ * N_);
+    rewards_bonus = RowVector<Scalar>::Zero(T_ * N_);
+    if (policy.state.dim > 0) next_states = Matrix<Scalar>::Zero(policy.state.dim, T_ * N_);
     log_probs = RowVector<Scalar>::Zero(T_ * N_);
     values = RowVector<Scalar>::Zero(cols);
     returns = RowVector<Scalar>::Zero(cols);
@@ -66,6 +68,15 @@ class RolloutStorage {
     bad_masks.segment(c + N_, N_) = bad_mask;
     ++step_;
     write_inputs(step_, next_inputs);
+  }
+
+  /// The observations s_{t+1} the last inserted step produced, before any reset (the inputs
+  /// of the next step hold the first observation of a new meta-episode where one began; the
+  /// bonuses need the state the step reached).
+  void set_next_states(const MatrixRef<Scalar>& s) {
+    detail::require(step_ > 0, "RolloutStorage::set_next_states: no step inserted yet");
+    detail::require_shape("RolloutStorage::set_next_states: states", s, next_states.rows(), N_);
+    next_states.middleCols((step_ - 1) * N_, N_) = s;
   }
 
   /// After the update: the last step becomes the first of the next rollout.
@@ -138,7 +149,9 @@ class RolloutStorage {
   PolicyInput<Scalar> inputs;                                    ///< (T+1) N columns
   Matrix<Scalar> actions;                                        ///< T N
   RowVector<Scalar> rewards_raw, rewards_normalised, log_probs;  ///< T N
-  RowVector<Scalar> values, returns, masks, bad_masks;           ///< (T+1) N
+  Matrix<Scalar> next_states;       ///< T N: s_{t+1} before any reset (set_next_states)
+  RowVector<Scalar> rewards_bonus;  ///< T N: the exploration bonus of each step, once computed
+  RowVector<Scalar> values, returns, masks, bad_masks;  ///< (T+1) N
 
  private:
   void write_inputs(Index t, const PolicyInput<Scalar>& in) {

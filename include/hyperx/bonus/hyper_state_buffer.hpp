@@ -1,0 +1,59 @@
+// A ring buffer of hyper-states (state, belief) for training novelty predictors when the
+// beliefs are not produced by an encoder (a belief oracle), so they need no re-encoding.
+#pragma once
+
+#include "hyperx/core/error.hpp"
+#include "hyperx/core/rng.hpp"
+#include "hyperx/core/types.hpp"
+
+namespace hyperx::bonus {
+
+template <class Scalar>
+class HyperStateBuffer {
+ public:
+  /// Storage grows with use up to `capacity` (the grid-world preset keeps 10^7).
+  HyperStateBuffer(Index capacity, Index state_dim, Index belief_dim)
+      : capacity_(capacity), states_(state_dim, 0), beliefs_(belief_dim, 0) {
+    detail::require_positive("HyperStateBuffer: capacity", capacity);
+  }
+
+  [[nodiscard]] Index size() const { return size_; }
+  [[nodiscard]] Index capacity() const { return capacity_; }
+
+  /// Appends every column of (states, beliefs); the oldest are overwritten first.
+  void add(const MatrixRef<Scalar>& states, const MatrixRef<Scalar>& beliefs) {
+    detail::require_rows("HyperStateBuffer::add: states", states, states_.rows());
+    detail::require_shape("HyperStateBuffer::add: beliefs", beliefs, beliefs_.rows(),
+                          states.cols());
+    if (states_.cols() < capacity_ && size_ + states.cols() > states_.cols()) {
+      const Index cols = std::min(capacity_, std::max(2 * states_.cols(), size_ + states.cols()));
+      states_.conservativeResize(Eigen::NoChange, cols);
+      beliefs_.conservativeResize(Eigen::NoChange, cols);
+    }
+    for (Index j = 0; j < states.cols(); ++j) {
+      states_.col(next_) = states.col(j);
+      beliefs_.col(next_) = beliefs.col(j);
+      next_ = (next_ + 1) % capacity();
+      size_ = std::min(size_ + 1, capacity());
+    }
+  }
+
+  /// `count` hyper-states drawn uniformly with replacement.
+  void sample(Index count, Rng& rng, Matrix<Scalar>& states, Matrix<Scalar>& beliefs) const {
+    detail::require(size_ > 0, "HyperStateBuffer::sample: the buffer is empty");
+    states.resize(states_.rows(), count);
+    beliefs.resize(beliefs_.rows(), count);
+    for (Index j = 0; j < count; ++j) {
+      const Index i = Index(rng.below(std::uint64_t(size_)));
+      states.col(j) = states_.col(i);
+      beliefs.col(j) = beliefs_.col(i);
+    }
+  }
+
+ private:
+  Index capacity_;
+  Matrix<Scalar> states_, beliefs_;
+  Index size_ = 0, next_ = 0;
+};
+
+}  // namespace hyperx::bonus
