@@ -31,25 +31,9 @@ using namespace hyperx::test::fixture;
 using Mat = Matrix<float>;
 using Arena = nn::ParameterArena<float>;
 
-/// A (rows, cols) nested list as a rows x cols matrix, or a 1-D list as a column.
-Mat tensor(const Json& j) {
-  require(j.is_array() && !j.empty(), "expected a non-empty list");
-  if (!j.at(0).is_array()) {
-    Mat v(static_cast<Index>(j.size()), 1);
-    for (std::size_t i = 0; i < j.size(); ++i) v(Index(i), 0) = j.at(i).get<float>();
-    return v;
-  }
-  const auto rows = j.size(), cols = j.at(0).size();
-  Mat m(static_cast<Index>(rows), static_cast<Index>(cols));
-  for (std::size_t r = 0; r < rows; ++r) {
-    require(j.at(r).size() == cols, "ragged 2-D list");
-    for (std::size_t c = 0; c < cols; ++c) m(Index(r), Index(c)) = j.at(r).at(c).get<float>();
-  }
-  return m;
-}
 
 /// A torch batch (B, F) as F x B; a 1-D list (B) as 1 x B.
-Mat batch(const Json& j) { return tensor(j).transpose(); }
+Mat batch(const Json& j) { return parameter(j).transpose(); }
 
 /// The fixture's {"state": (B, 2), "belief": (B, 6)} as the ensemble's two input parts.
 InputParts<float> parts(const Json& j) { return {batch(j.at("state")), batch(j.at("belief"))}; }
@@ -82,7 +66,7 @@ testing::AssertionResult matches(const std::string& what, double got, double wan
 void load_parameters(Arena& arena, const Json& tensors) {
   for (const auto& e : arena.entries()) {
     require(tensors.contains(e.name), "the fixture has no tensor " + e.name);
-    const Mat value = tensor(tensors.at(e.name));
+    const Mat value = parameter(tensors.at(e.name));
     require(value.rows() == e.param.rows && value.cols() == e.param.cols,
             e.name + ": the fixture's shape differs from the arena's");
     arena.value(e.param) = value;
@@ -153,9 +137,9 @@ void check_case(const std::string& name) {
   EXPECT_TRUE(matches(name + ".loss", loss, c.at("loss").get<double>(), worst));
   for (const auto& e : predictor.entries()) {
     EXPECT_TRUE(matches(name + ".grad." + e.name, predictor.grad(e.param),
-                        tensor(c.at("predictor_grads").at(e.name)), worst));
+                        parameter(c.at("predictor_grads").at(e.name)), worst));
     EXPECT_TRUE(matches(name + ".after_adam." + e.name, predictor.value(e.param),
-                        tensor(c.at("predictor_after").at(e.name)), worst));
+                        parameter(c.at("predictor_after").at(e.name)), worst));
   }
   EXPECT_EQ(prior.values(), prior_values) << "the prior changed in the update";
   EXPECT_TRUE(matches(name + ".errors_after", rnd.errors(x), batch(c.at("errors_after")), worst));
