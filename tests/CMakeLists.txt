@@ -39,7 +39,6 @@ hyperx_add_test(hyperx_env_tests
 hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
 
 # rl/: actor-critic, rollout storage and GAE, PPO.
-find_package(nlohmann_json 3 REQUIRED)
 hyperx_add_test(hyperx_rl_tests rl/test_ppo.cpp rl/test_ppo_fixture.cpp)
 target_link_libraries(hyperx_rl_tests PRIVATE nlohmann_json::nlohmann_json)
 
