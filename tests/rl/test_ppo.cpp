@@ -161,5 +161,30 @@ TEST(ActorCritic, InitialisesAsTheReferenceAndActsDeterministically) {
   EXPECT_THROW((void)policy.value(bad), Error);
 }
 
+TEST(ActorCritic, SquashedActionsGoToTheEnvironmentAsTanhWithTheTanhGaussianLogProb) {
+  Rng rng(5);
+  PolicyConfig c = gradient_config(false);
+  c.squash_mean = false;
+  c.squash_actions = true;
+  ActorCritic<double> squashed(c, rng);
+  Rng same(5);
+  c.squash_actions = false;
+  ActorCritic<double> plain(c, same);
+  PolicyInput<double> in;
+  in.state = test::random_matrix(3, 4, rng);
+  in.latent = test::random_matrix(4, 4, rng);
+  in.task = test::random_matrix(2, 4, rng);
+  Rng a(9), b(9);
+  const auto s = squashed.act(in, a), p = plain.act(in, b);
+  EXPECT_EQ(s.actions, p.actions);  // the same Gaussian sample is stored
+  EXPECT_LT((s.env_actions - p.actions.array().tanh().matrix()).norm(), 1e-15);
+  EXPECT_EQ(p.env_actions, p.actions);
+  for (Index j = 0; j < 4; ++j) {
+    double jacobian = 0;
+    for (Index r = 0; r < 2; ++r) jacobian += std::log(1 - std::pow(std::tanh(p.actions(r, j)), 2));
+    EXPECT_NEAR(s.log_probs(j), p.log_probs(j) - jacobian, 1e-9);
+  }
+}
+
 }  // namespace
 }  // namespace hyperx::rl

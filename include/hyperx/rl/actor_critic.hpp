@@ -38,6 +38,10 @@ struct PolicyConfig {
   double init_std = 1.0;  ///< initial standard deviation of the Gaussian head
   double min_std = 1e-6;
   bool squash_mean = false;  ///< tanh on the Gaussian mean (norm_actions_pre_sampling)
+  /// The environment gets tanh(a) of the sampled a, whose log-prob is then the tanh-Gaussian's,
+  /// log N(a) - sum log(1 - tanh(a)^2); the entropy stays the Gaussian's, as the reference
+  /// (norm_actions_post_sampling).
+  bool squash_actions = false;
 
   void validate() const {
     const std::array<std::pair<const char*, const PolicyInputSpec*>, 4> inputs{
@@ -190,7 +194,8 @@ class ActorCritic {
   }
 
   struct Action {
-    Matrix<Scalar> actions;  ///< action_rows() x n
+    Matrix<Scalar> actions;      ///< action_rows() x n, as stored and evaluated
+    Matrix<Scalar> env_actions;  ///< what the environment gets: tanh(actions) with squash_actions
     RowVector<Scalar> values, log_probs;
   };
 
@@ -209,8 +214,10 @@ class ActorCritic {
       out.log_probs = C::log_prob(c.dist, a);
     } else {
       out.actions = deterministic ? gaussian_->mode(c.dist) : gaussian_->sample(c.dist, rng);
-      out.log_probs = gaussian_->log_prob(c.dist, out.actions);
+      out.log_probs = gaussian_log_prob(c.dist, out.actions);
     }
+    out.env_actions =
+        squashes() ? Matrix<Scalar>(out.actions.array().tanh().matrix()) : out.actions;
     return out;
   }
 
@@ -238,7 +245,7 @@ class ActorCritic {
       e.log_probs = C::log_prob(c.dist, a);
       e.entropy = C::entropy(c.dist);
     } else {
-      e.log_probs = gaussian_->log_prob(c.dist, actions);
+      e.log_probs = gaussian_log_prob(c.dist, actions);
       e.entropy = RowVector<Scalar>::Constant(in.samples(), gaussian_->entropy());
     }
     return e;
@@ -293,6 +300,23 @@ class ActorCritic {
 
  private:
   static constexpr std::array<const char*, 4> names{"state", "latent", "belief", "task"};
+
+  [[nodiscard]] bool squashes() const { return !config_.discrete && config_.squash_actions; }
+
+  /// log N(a; mean, sigma), minus the tanh Jacobian sum log(1 - tanh(a)^2) with squash_actions
+  /// (a constant of the parameters: the gradients are the Gaussian's), written stably as
+  /// log(1 - tanh(a)^2) = 2 (log 2 - a - softplus(-2 a)).
+  [[nodiscard]] RowVector<Scalar> gaussian_log_prob(const Matrix<Scalar>& mean,
+                                                    const Matrix<Scalar>& a) const {
+    RowVector<Scalar> lp = gaussian_->log_prob(mean, a);
+    if (squashes()) {
+      const auto x = a.array();
+      const auto softplus =
+          ((-Scalar(2) * x).max(Scalar(0)) + (-(Scalar(2) * x).abs()).exp().log1p());
+      lp -= (Scalar(2) * (Scalar(std::log(2.0)) - x - softplus)).colwise().sum().matrix();
+    }
+    return lp;
+  }
 
   [[nodiscard]] std::array<const PolicyInputSpec*, 4> specs() const {
     return {&config_.state, &config_.latent, &config_.belief, &config_.task};
