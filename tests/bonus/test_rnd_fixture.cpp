@@ -31,7 +31,6 @@ using namespace hyperx::test::fixture;
 using Mat = Matrix<float>;
 using Arena = nn::ParameterArena<float>;
 
-
 /// A torch batch (B, F) as F x B; a 1-D list (B) as 1 x B.
 Mat batch(const Json& j) { return parameter(j).transpose(); }
 
