@@ -33,7 +33,8 @@ hyperx_add_test(hyperx_nn_tests
 # env/: the paper's environments, the BAMDP wrapper, the vector runner.
 hyperx_add_test(hyperx_env_tests
   env/test_environments.cpp
-  env/test_bamdp.cpp)
+  env/test_bamdp.cpp
+  viz/test_png.cpp)
 
 # vae/: the belief model (encoder, decoders, ELBO, buffer).
 hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
