@@ -5,6 +5,7 @@
 #include <cmath>
 #include <concepts>
 #include <optional>
+#include <string>
 #include <tuple>
 #include <utility>
 
@@ -33,6 +34,9 @@ class None {
     return {RowVector<Scalar>::Zero(batch.size()), {}};
   }
   void update(double, vae::VariBad<Scalar>*, Rng&) {}
+  /// Stateless: saves nothing.
+  template <class Archive>
+  void serialize(Archive&) {}
 };
 
 /// b / sqrt(var(R_b) + 1e-8), clipped at intrinsic_rew_clip_rewards, times the inner bonus's
@@ -83,6 +87,15 @@ class Normalised {
     inner_.update(frames, model, rng);
   }
 
+  /// Saves or restores the inner bonus and the bonus returns with their statistics; weight,
+  /// gamma and clip are the configuration's (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("inner", inner_);
+    ar("ret", ret_);
+    ar("rms", rms_);
+  }
+
  private:
   Inner inner_;
   double weight_, gamma_;
@@ -126,6 +139,13 @@ class Sum {
     std::apply([&](auto&... b) { (b.update(frames, model, rng), ...); }, parts_);
   }
 
+  /// Saves or restores each part as "part0", "part1", ... (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    std::size_t i = 0;  // the comma fold runs left to right
+    std::apply([&](auto&... b) { (ar("part" + std::to_string(i++), b), ...); }, parts_);
+  }
+
  private:
   template <std::size_t... I>
   static std::tuple<Bs...> make(const BonusConfig& c, const BonusDims& d, std::uint64_t seed,
@@ -162,6 +182,13 @@ class Annealed {
   void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
     if (anneal_) weight_ = std::max(0.0, 1.0 - frames / num_frames_);
     inner_.update(frames, model, rng);
+  }
+
+  /// Saves or restores the inner bonus and the current weight (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("inner", inner_);
+    ar("weight", weight_);
   }
 
  private:

@@ -50,6 +50,37 @@ class HyperStateBuffer {
     }
   }
 
+  /// Saves or restores the stored hyper-states and the ring position (see core/archive.hpp).
+  /// Only the filled columns are saved (the rest of the storage is unwritten), with the number
+  /// of allocated ones so that the storage grows as it would have.
+  template <class Archive>
+  void serialize(Archive& ar) {
+    const Index state_rows = states_.rows(), belief_rows = beliefs_.rows();
+    Index allocated = states_.cols();
+    Matrix<Scalar> states(state_rows, 0), beliefs(belief_rows, 0);
+    if constexpr (Archive::saving) {
+      states = states_.leftCols(size_);
+      beliefs = beliefs_.leftCols(size_);
+    }
+    ar("allocated", allocated);
+    ar("size", size_);
+    ar("next", next_);
+    ar("states", states);
+    ar("beliefs", beliefs);
+    if constexpr (!Archive::saving) {
+      detail::require(allocated >= 0 && allocated <= capacity_ && size_ >= 0 &&
+                          size_ <= allocated && next_ >= 0 && next_ < capacity_ &&
+                          states.rows() == state_rows && beliefs.rows() == belief_rows &&
+                          states.cols() == size_ && beliefs.cols() == size_,
+                      "HyperStateBuffer: the checkpoint does not fit a buffer of capacity ",
+                      capacity_, " for ", state_rows, "-d states and ", belief_rows, "-d beliefs");
+      states_.resize(state_rows, allocated);
+      beliefs_.resize(belief_rows, allocated);
+      states_.leftCols(size_) = states;
+      beliefs_.leftCols(size_) = beliefs;
+    }
+  }
+
  private:
   Index capacity_;
   Matrix<Scalar> states_, beliefs_;

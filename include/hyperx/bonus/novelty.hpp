@@ -102,6 +102,16 @@ class Novelty {
   [[nodiscard]] Scalar last_loss() const { return last_loss_; }
   [[nodiscard]] const HyperStateBuffer<Scalar>& seen() const { return seen_; }
 
+  /// Saves or restores the ensemble, the ring of seen hyper-states, the call count (the update
+  /// schedule) and the last loss (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("rnd", rnd_);
+    ar("seen", seen_);
+    ar("calls", calls_);
+    ar("last_loss", last_loss_);
+  }
+
  private:
   static std::vector<Index> state_indices(const BonusConfig& c, const BonusDims& d) {
     std::vector<Index> idx;
@@ -166,6 +176,9 @@ class VaeError {
     return v;
   }
   void update(double, vae::VariBad<Scalar>*, Rng&) {}  // trained with the VAE itself
+  /// Stateless: saves nothing (the belief model is saved on its own).
+  template <class Archive>
+  void serialize(Archive&) {}
 };
 
 }  // namespace hyperx::bonus

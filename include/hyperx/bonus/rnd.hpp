@@ -2,6 +2,7 @@
 // B fixed random prior networks f_j and trained predictors g_j.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -133,6 +134,22 @@ class RndEnsemble {
     }
     adam_->step(predictor_arena_->values(), predictor_arena_->grads());
     return Scalar(loss);
+  }
+
+  /// Saves or restores the prior and predictor parameters, the predictors' Adam state and the
+  /// input statistics (see core/archive.hpp). The prior never trains, but it is saved so that a
+  /// checkpoint does not depend on the seed it was built from. The statistics are entered one
+  /// by one under a count that must match (a RunningMeanStd cannot be default-constructed).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("prior", *prior_arena_);
+    ar("predictor", *predictor_arena_);
+    ar("adam", *adam_);
+    auto n = std::uint64_t(rms_.size());
+    ar("rms.size", n);
+    detail::require(n == rms_.size(), "RndEnsemble: the checkpoint holds ", n,
+                    " input parts, this ensemble has ", rms_.size());
+    for (std::size_t p = 0; p < rms_.size(); ++p) ar("rms." + std::to_string(p), rms_[p]);
   }
 
  private:

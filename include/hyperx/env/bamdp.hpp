@@ -78,6 +78,14 @@ class Bamdp {
     return out;
   }
 
+  /// Saves or restores the environment and the index of the current MDP episode (see
+  /// core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("env", env_);
+    ar("episode", episode_);
+  }
+
  private:
   [[nodiscard]] Vector<double> with_flag(Vector<double> obs, bool done_mdp) const {
     if (!add_done_flag_) return obs;

@@ -161,6 +161,17 @@ class MultiStageGridWorld {
   [[nodiscard]] const Cell& cell() const { return cell_; }
   [[nodiscard]] const std::array<bool, 3>& reached() const { return reached_; }
 
+  /// Saves or restores the task (its goal slots are recomputed and checked on loading) and the
+  /// episode state; the options are the constructor's (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("task", task_);
+    if constexpr (!Archive::saving) set_task(Vector<double>(task_));
+    ar("cell", cell_);
+    ar("reached", reached_);
+    ar("steps", steps_);
+  }
+
  private:
   template <class Corners>
   static Index slot_of(const Corners& corners, double x, double y) {

@@ -79,6 +79,15 @@ class PointRobot {
 
   [[nodiscard]] const Vector<double>& position() const { return position_; }
 
+  /// Saves or restores the goal and the episode state; the options are the constructor's (see
+  /// core/archive.hpp). SparsePointRobot has no state of its own and uses this one.
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("goal", goal_);
+    ar("position", position_);
+    ar("steps", steps_);
+  }
+
  protected:
   /// 0 outside the goal radius; inside it 1 - distance (the reference's sparsify + 1).
   [[nodiscard]] double sparse_reward(double dense) const {

@@ -58,6 +58,15 @@ class RewardNormaliser {
   [[nodiscard]] const Vector<double>& returns() const { return ret_; }
   [[nodiscard]] const Options& options() const { return options_; }
 
+  /// Saves or restores the running returns, their statistics and the training flag (see
+  /// core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("ret", ret_);
+    ar("rms", rms_);
+    ar("training", training_);
+  }
+
  private:
   Options options_;
   Vector<double> ret_;

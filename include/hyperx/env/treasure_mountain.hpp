@@ -99,6 +99,15 @@ class TreasureMountain {
 
   [[nodiscard]] const Vector<double>& position() const { return position_; }
 
+  /// Saves or restores the task and the episode state; the options are the constructor's (see
+  /// core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("treasure", treasure_);
+    ar("position", position_);
+    ar("steps", steps_);
+  }
+
  private:
   /// (x, y, hx, hy): the hint (hx, hy) is the treasure position while the agent stands within
   /// 0.1 of the mountain top (strictly), and zeros elsewhere.

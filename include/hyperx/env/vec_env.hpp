@@ -2,9 +2,11 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "hyperx/core/error.hpp"
@@ -123,6 +125,19 @@ class VecEnv {
       out.infos[std::size_t(i)] = std::move(s.info);
     });
     return out;
+  }
+
+  /// Saves or restores every environment and its task generator (see core/archive.hpp). The
+  /// environments are entered one by one under a count that must match (a Bamdp cannot be
+  /// default-constructed, so the archive cannot resize the vector).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    auto n = std::uint64_t(envs_.size());
+    ar("envs.size", n);
+    detail::require(n == envs_.size(), "VecEnv: the checkpoint holds ", n,
+                    " environments, this VecEnv has ", envs_.size());
+    for (std::size_t i = 0; i < envs_.size(); ++i) ar("envs." + std::to_string(i), envs_[i]);
+    ar("rngs", rngs_);
   }
 
  private:

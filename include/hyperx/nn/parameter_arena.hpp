@@ -80,6 +80,18 @@ class ParameterArena {
   [[nodiscard]] Index size() const { return values_.size(); }
   void zero_grad() { grads_.setZero(); }
 
+  /// Saves or restores the parameter values, one entry per registered tensor under its
+  /// qualified name, so a checkpoint of another architecture fails at the first tensor that
+  /// differs (see core/archive.hpp). Gradients are not saved: they are zeroed before every use.
+  template <class Archive>
+  void serialize(Archive& ar) {
+    for (const Entry& e : entries_) {
+      Matrix<Scalar> m = value(e.param);
+      ar(e.name, m);
+      if constexpr (!Archive::saving) value(e.param) = m;
+    }
+  }
+
   /// Every registered tensor with its qualified name, in registration order.
   [[nodiscard]] const std::vector<Entry>& entries() const { return entries_; }
   /// Every closed group, in the order they were closed (inner groups first).

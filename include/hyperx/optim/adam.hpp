@@ -81,6 +81,20 @@ class Adam {
     v_ = v;
   }
 
+  /// Saves or restores the steps taken, both moments and the (possibly annealed) learning rate;
+  /// the other options are the constructor's (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("lr", options_.lr);
+    ar("t", t_);
+    ar("m", m_);
+    ar("v", v_);
+    if constexpr (!Archive::saving) {
+      options_.validate();
+      detail::require(t_ >= 0, "Adam: the checkpoint holds a negative step count ", t_);
+    }
+  }
+
  private:
   Options options_;
   Vector<Scalar> m_;

@@ -298,6 +298,14 @@ class ActorCritic {
     }
   }
 
+  /// Saves or restores the parameters and the running statistics of the four inputs (see
+  /// core/archive.hpp); everything else is the constructor's configuration.
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("parameters", *arena_);
+    for (std::size_t i = 0; i < 4; ++i) ar(std::string("rms.") + names[i], *rms_[i]);
+  }
+
  private:
   static constexpr std::array<const char*, 4> names{"state", "latent", "belief", "task"};
 

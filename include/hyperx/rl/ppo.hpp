@@ -176,6 +176,14 @@ class Ppo {
     return stats;
   }
 
+  /// Saves or restores the optimiser (with its annealed learning rate) and the update count;
+  /// the policy is saved on its own (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("adam", adam_);
+    ar("updates", updates_);
+  }
+
  private:
   template <class M>
   static M gather(const M& m, const std::vector<Index>& cols) {

@@ -153,6 +153,29 @@ class RolloutStorage {
   RowVector<Scalar> rewards_bonus;  ///< T N: the exploration bonus of each step, once computed
   RowVector<Scalar> values, returns, masks, bad_masks;  ///< (T+1) N
 
+  /// Saves or restores every stored matrix and the step; the sizes are the constructor's (see
+  /// core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("inputs.state", inputs.state);
+    ar("inputs.latent", inputs.latent);
+    ar("inputs.belief", inputs.belief);
+    ar("inputs.task", inputs.task);
+    ar("actions", actions);
+    ar("rewards_raw", rewards_raw);
+    ar("rewards_normalised", rewards_normalised);
+    ar("log_probs", log_probs);
+    ar("next_states", next_states);
+    ar("rewards_bonus", rewards_bonus);
+    ar("values", values);
+    ar("returns", returns);
+    ar("masks", masks);
+    ar("bad_masks", bad_masks);
+    ar("step", step_);
+    detail::require(step_ >= 0 && step_ <= T_, "RolloutStorage: the checkpoint's step ", step_,
+                    " is outside [0, ", T_, "]");
+  }
+
  private:
   void write_inputs(Index t, const PolicyInput<Scalar>& in) {
     const auto put = [&](Matrix<Scalar>& m, const Matrix<Scalar>& x, const char* name) {

@@ -103,11 +103,42 @@ class TrajectoryBuffer {
     return gather(running_, all, running_len_);
   }
 
+  /// Saves or restores the ring of finished trajectories, the running ones and every length and
+  /// position; the sizes are the constructor's and are checked (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("store", store_);
+    ar("running", running_);
+    ar("lengths", lengths_);
+    ar("running_lengths", running_len_);
+    ar("size", size_);
+    ar("next", next_);
+    if constexpr (!Archive::saving) {
+      bool ok = Index(lengths_.size()) == capacity_ && Index(store_.ids.size()) == capacity_ &&
+                Index(running_len_.size()) == n_ && Index(running_.ids.size()) == n_ &&
+                size_ >= 0 && size_ <= capacity_ && next_ >= 0 && next_ < capacity_;
+      for (const auto* lengths : {&lengths_, &running_len_})
+        for (Index len : *lengths) ok = ok && len >= 0 && len <= horizon_;
+      detail::require(ok, "TrajectoryBuffer: the checkpoint does not fit a buffer of capacity ",
+                      capacity_, " for ", n_, " environments and horizon ", horizon_);
+    }
+  }
+
  private:
   struct Storage {
     Matrix<Scalar> prev_obs, actions, rewards, next_obs,
         tasks;  // trajectory i at columns [i H, (i+1) H)
     std::vector<Index> ids;
+
+    template <class Archive>
+    void serialize(Archive& ar) {
+      ar("prev_obs", prev_obs);
+      ar("actions", actions);
+      ar("rewards", rewards);
+      ar("next_obs", next_obs);
+      ar("tasks", tasks);
+      ar("ids", ids);
+    }
   };
 
   void allocate(Storage& s, Index count) {

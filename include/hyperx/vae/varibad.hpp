@@ -235,6 +235,19 @@ class VariBad {
     }
   }
 
+  /// Saves or restores the encoder and decoder parameters, the Adam state, the sampling stream,
+  /// the largest reward seen and the trajectory buffer (see core/archive.hpp). The encoder and
+  /// decoders hold only views into the arena; the initialisation stream is used only by the
+  /// constructor.
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("parameters", *arena_);
+    ar("adam", *adam_);
+    ar("rng", rng_);
+    ar("max_rew", max_rew_);
+    ar("buffer", buffer_);
+  }
+
  private:
   [[nodiscard]] Matrix<Scalar> reward_targets(const MatrixRef<Scalar>& rewards) const {
     if (!config_.normalise_rew_targets) return rewards;
