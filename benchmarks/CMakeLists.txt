@@ -27,6 +27,10 @@ target_link_libraries(hyperx_ppo_benchmarks PRIVATE hyperx_benchmark_options)
 add_executable(hyperx_bonus_benchmarks bonus.cpp)
 target_link_libraries(hyperx_bonus_benchmarks PRIVATE hyperx_benchmark_options)
 
+# Frames per second of the whole meta-training loop at each preset, with the share per phase.
+add_executable(hyperx_training_benchmarks training_fps.cpp)
+target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_benchmark_options)
+
 # Environment steps per second through VecEnv (N = 16, one thread).
 add_executable(hyperx_env_benchmarks env_steps.cpp)
 target_link_libraries(hyperx_env_benchmarks PRIVATE hyperx_benchmark_options)

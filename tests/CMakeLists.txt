@@ -51,6 +51,9 @@ hyperx_add_test(hyperx_rl_learning_tests rl/test_ppo_learning.cpp LABELS slow)
 hyperx_add_test(hyperx_bonus_tests bonus/test_bonus.cpp bonus/test_rnd_fixture.cpp)
 target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 
+# agent: configuration by name, compositions, determinism, checkpoints and resume, metrics.
+hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp)
+
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
   set(fixture_sources nn/test_torch_fixtures.cpp)

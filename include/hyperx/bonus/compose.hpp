@@ -108,6 +108,8 @@ class Normalised {
 template <class... Bs>
 class Sum {
  public:
+  static constexpr std::size_t size = sizeof...(Bs);
+
   Sum(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
       : parts_(make(c, d, seed, std::index_sequence_for<Bs...>{})) {}
 

@@ -46,14 +46,18 @@ class Novelty {
 
   /// The raw bonus of every hyper-state of the batch; updates the input normalisation first
   /// (the reference does so with every rollout).
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>*, Rng&) {
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng&) {
     const Matrix<Scalar> beliefs = batch.belief_vectors();
     const InputParts<Scalar> x = parts(batch.next_states, beliefs);
     rnd_.update_normalisation(x);
-    if (belief_dim_ > 0)
-      seen_.add(batch.next_states, beliefs);
-    else
-      seen_.add(batch.next_states, Matrix<Scalar>::Zero(1, batch.size()));
+    // Without a belief model the predictor trains on the hyper-states seen; with one it trains
+    // on the model's buffer (re-encoded), so keeping them would only cost memory.
+    if (!model) {
+      if (belief_dim_ > 0)
+        seen_.add(batch.next_states, beliefs);
+      else
+        seen_.add(batch.next_states, Matrix<Scalar>::Zero(1, batch.size()));
+    }
     BonusValue<Scalar> v;
     v.total = rnd_.bonus(x);
     v.parts.emplace_back(std::string(name) + "_raw", v.total);

@@ -96,6 +96,13 @@ class Rng {
     key_ = key;
   }
 
+  /// Saves or restores the generator state (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("state", state_);
+    ar("key", key_);
+  }
+
  private:
   static constexpr std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 

@@ -74,6 +74,14 @@ class RunningMeanStd {
     count_ = count;
   }
 
+  /// Saves or restores the statistics (see core/archive.hpp).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("mean", mean_);
+    ar("var", var_);
+    ar("count", count_);
+  }
+
  private:
   Vector<double> mean_;
   Vector<double> var_;

@@ -107,7 +107,9 @@ struct PpoLoss {
   }
 };
 
-template <class Scalar>
+/// PPO over a policy's parameters with any first-order optimizer (Options with lr, and eps
+/// when it has one); Adam as the reference by default.
+template <class Scalar, class Optimizer = optim::Adam<Scalar>>
 class Ppo {
  public:
   /// Called once per minibatch step with the minibatch's sample columns and dL/d(latent input)
@@ -118,11 +120,11 @@ class Ppo {
   Ppo(ActorCritic<Scalar>& policy, const PpoConfig& config)
       : policy_(policy),
         config_((config.validate(), config)),
-        adam_(policy.parameters().size(), {.lr = config.lr, .eps = config.eps}),
+        adam_(policy.parameters().size(), optimizer_options(config)),
         schedule_(config.lr, config.total_updates) {}
 
   [[nodiscard]] const PpoConfig& config() const { return config_; }
-  [[nodiscard]] optim::Adam<Scalar>& optimizer() { return adam_; }
+  [[nodiscard]] Optimizer& optimizer() { return adam_; }
   [[nodiscard]] long long updates() const { return updates_; }
 
   /// One PPO update on a full rollout whose returns have been computed: normalises the
@@ -185,6 +187,13 @@ class Ppo {
   }
 
  private:
+  static typename Optimizer::Options optimizer_options(const PpoConfig& c) {
+    typename Optimizer::Options o{};
+    o.lr = c.lr;
+    if constexpr (requires { o.eps; }) o.eps = c.eps;
+    return o;
+  }
+
   template <class M>
   static M gather(const M& m, const std::vector<Index>& cols) {
     M out(m.rows(), Index(cols.size()));
@@ -194,7 +203,7 @@ class Ppo {
 
   ActorCritic<Scalar>& policy_;
   PpoConfig config_;
-  optim::Adam<Scalar> adam_;
+  Optimizer adam_;
   optim::LinearSchedule schedule_;
   long long updates_ = 0;
 };

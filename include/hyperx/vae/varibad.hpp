@@ -28,6 +28,7 @@ enum class GridMode { Factorised, Naive };
 template <class Scalar>
 class VariBad {
  public:
+  using scalar_type = Scalar;
   using Belief = vae::Belief<Scalar>;
 
   /// A belief model for `num_envs` environments whose meta-episodes last at most `horizon`

@@ -1,0 +1,44 @@
+// The HyperX / VariBAD agent in one include: the Agent template, the paper's compositions,
+// presets, callbacks and checkpoints.
+//
+//   using Agent = hyperx::HyperXAgent<hyperx::env::TreasureMountain>;
+//   Agent agent(hyperx::presets::treasure_mountain(), /*seed=*/73);
+//   agent.train(hyperx::train::Progress{}, hyperx::train::CsvLog{"runs/tm"});
+#pragma once
+
+#include "hyperx/bonus/hyperx.hpp"
+#include "hyperx/env.hpp"
+#include "hyperx/optim/adam.hpp"
+#include "hyperx/train/agent.hpp"
+#include "hyperx/train/callbacks.hpp"
+#include "hyperx/train/checkpoint.hpp"
+#include "hyperx/train/fields.hpp"
+#include "hyperx/train/presets.hpp"
+#include "hyperx/vae/varibad.hpp"
+
+namespace hyperx {
+
+/// HyperX: VariBAD plus the hyper-state novelty and VAE-error bonuses, annealed.
+template <class Env, class Scalar = float>
+using HyperXAgent = Agent<vae::VariBad<Scalar>, bonus::HyperX<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// VariBAD: the same agent without a bonus.
+template <class Env, class Scalar = float>
+using VariBadAgent = Agent<vae::VariBad<Scalar>, bonus::None<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// Ablation: the hyper-state novelty bonus only.
+template <class Env, class Scalar = float>
+using HyperStateOnlyAgent =
+    Agent<vae::VariBad<Scalar>, bonus::HyperStateOnly<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// Ablation: the VAE-error bonus only.
+template <class Env, class Scalar = float>
+using ErrorOnlyAgent =
+    Agent<vae::VariBad<Scalar>, bonus::ErrorOnly<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// VariBAD with a novelty bonus on the environment state only.
+template <class Env, class Scalar = float>
+using VariBadStateNoveltyAgent =
+    Agent<vae::VariBad<Scalar>, bonus::VariBadStateNovelty<Scalar>, optim::Adam<Scalar>, Env>;
+
+}  // namespace hyperx

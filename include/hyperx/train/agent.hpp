@@ -1,0 +1,473 @@
+// The meta-learning agent: a belief model, an exploration bonus, a policy optimizer and an
+// environment composed at compile time, and the meta-training loop of VariBAD / HyperX.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+#include "hyperx/bonus/bonus_batch.hpp"
+#include "hyperx/env/reward_normaliser.hpp"
+#include "hyperx/env/vec_env.hpp"
+#include "hyperx/rl/actor_critic.hpp"
+#include "hyperx/rl/ppo.hpp"
+#include "hyperx/rl/rollout_storage.hpp"
+#include "hyperx/train/callback.hpp"
+#include "hyperx/train/concepts.hpp"
+#include "hyperx/train/config.hpp"
+#include "hyperx/train/report.hpp"
+
+namespace hyperx {
+
+namespace train {
+
+/// The last RND predictor loss inside a bonus composition (summed over novelty parts; 0 if
+/// it has none), for logging.
+template <class B>
+double last_rnd_loss(B& b) {
+  if constexpr (requires { b.last_loss(); }) {
+    return double(b.last_loss());
+  } else if constexpr (requires { b.inner(); }) {
+    return last_rnd_loss(b.inner());
+  } else if constexpr (requires { B::size; }) {
+    return [&]<std::size_t... I>(std::index_sequence<I...>) {
+      return (0.0 + ... + last_rnd_loss(b.template part<I>()));
+    }
+    (std::make_index_sequence<B::size>{});
+  } else {
+    return 0.0;
+  }
+}
+
+}  // namespace train
+
+/// Options of an agent that do not change its results.
+struct AgentOptions {
+  unsigned threads = 1;  ///< threads stepping the environments (results do not depend on it)
+};
+
+/// Agent<Encoder, BonusModel, Optimizer, Env>: trains a policy pi(a | s, b) on the hyper-state
+/// (state s, belief b) with PPO, the belief model on the trajectories it collects, and adds
+/// the bonus to the rewards during meta-training. One iteration (ALGORITHM.md):
+///   1. re-encode the running trajectories with the current encoder;
+///   2. policy_num_steps steps of all N environments: act, step, one encoder step, store in
+///      the rollout storage, the VAE buffer and the bonus batch; reset where a meta-episode
+///      ended (belief back to the prior);
+///   3. the bonus of the whole rollout in one batch, GAE, PPO, num_vae_updates VAE updates, the
+///      bonus's own update (the RND predictor, annealing).
+/// Before the first update the agent collects precollect_len frames and, with a bonus, fits
+/// the bonus once (the reference's warm-up).
+template <class Encoder, class BonusModel, class Optimizer, class Env>
+class Agent {
+  static_assert(train::check_agent_parameters<Encoder, BonusModel, Optimizer, Env>());
+
+ public:
+  using Scalar = typename Encoder::scalar_type;
+  using encoder_type = Encoder;
+  using bonus_type = BonusModel;
+  using env_type = Env;
+  static constexpr bool has_bonus = !std::is_same_v<BonusModel, bonus::None<Scalar>>;
+
+  /// Builds every part from `config` (validated; an invalid field throws hyperx::Error naming
+  /// it) and `seed`; `prototype` is the environment copied into every process.
+  Agent(train::AgentConfig config, std::uint64_t seed, Env prototype = Env{},
+        AgentOptions options = {})
+      : config_(prepare(std::move(config), prototype)),
+        seed_(seed),
+        options_(options),
+        prototype_(std::move(prototype)),
+        venv_(prototype_, config_.run.num_processes, Rng(seed).stream(3)(),
+              env_options(options, config_.run.max_rollouts_per_task)),
+        vae_(config_.vae, config_.run.num_processes, venv_.horizon(), Rng(seed).stream(1)()),
+        init_rng_(Rng(seed).stream(0)),
+        policy_(policy_config(config_, venv_), init_rng_),
+        ppo_(policy_, config_.ppo),
+        storage_(config_.run.policy_num_steps, config_.run.num_processes, policy_.config()),
+        reward_norm_(config_.run.num_processes, {.gamma = config_.policy.policy_gamma,
+                                                 .clip = config_.policy.norm_rew_clip_param}),
+        bonus_(config_.bonus,
+               {.state_dim = venv_.observation_dim(),
+                .belief_dim = 2 * config_.vae.latent_dim,
+                .num_envs = config_.run.num_processes},
+               Rng(seed).stream(2)()),
+        act_rng_(Rng(seed).stream(4)),
+        update_rng_(Rng(seed).stream(5)) {
+    obs_ = venv_.reset();
+    tasks_ = venv_.tasks();
+    belief_ = vae_.encoder().prior(config_.run.num_processes);
+    hidden_ = Matrix<Scalar>::Zero(vae_.encoder().hidden_size(), config_.run.num_processes);
+    storage_.set_initial_inputs(inputs(obs_, belief_, tasks_));
+  }
+
+  Agent(const Agent&) = delete;
+  Agent& operator=(const Agent&) = delete;
+
+  [[nodiscard]] const train::AgentConfig& config() const { return config_; }
+  [[nodiscard]] std::uint64_t seed() const { return seed_; }
+  [[nodiscard]] double frames() const { return frames_; }
+  [[nodiscard]] Index iteration() const { return iteration_; }
+  /// Wall time spent training (carried over by checkpoints), in seconds.
+  [[nodiscard]] double elapsed() const { return elapsed_; }
+  [[nodiscard]] bool done() const { return frames_ >= config_.run.num_frames; }
+  [[nodiscard]] Encoder& belief_model() { return vae_; }
+  [[nodiscard]] rl::ActorCritic<Scalar>& policy() { return policy_; }
+  [[nodiscard]] const rl::ActorCritic<Scalar>& policy() const { return policy_; }
+  [[nodiscard]] BonusModel& bonus() { return bonus_; }
+  [[nodiscard]] env::VecEnv<Env>& envs() { return venv_; }
+  [[nodiscard]] const Env& prototype() const { return prototype_; }
+  [[nodiscard]] const train::PhaseTimes& total_times() const { return total_times_; }
+
+  /// Meta-trains until num_frames (or a callback stops it). Callbacks are plain objects with
+  /// any of the hooks on_begin(agent), on_iteration(agent, stats) [-> bool: true stops],
+  /// on_evaluation(agent, report), on_end(agent); see train/callbacks.hpp.
+  template <class... Callbacks>
+  void train(Callbacks&&... callbacks) {
+    (train::callback::begin(callbacks, *this), ...);
+    bool stop = false;
+    while (!done() && !stop) {
+      const train::IterationStats stats = iterate();
+      if (iteration_ % config_.run.eval_interval == 0 || done()) {
+        const train::EvalReport report = evaluate(config_.run.eval_tasks, eval_seed(), 0);
+        (train::callback::evaluation(callbacks, *this, report), ...);
+      }
+      // Every callback sees the iteration, even when an earlier one asks to stop.
+      ((stop = train::callback::iteration(callbacks, *this, stats) || stop), ...);
+    }
+    (train::callback::end(callbacks, *this), ...);
+  }
+
+  /// The seed of the evaluation after the current iteration: fresh tasks each time, and the
+  /// same tasks for the same iteration (so a resumed run evaluates exactly as the original).
+  [[nodiscard]] std::uint64_t eval_seed() const {
+    return Rng(seed_).stream(1000 + std::uint64_t(iteration_))();
+  }
+
+  /// One meta-training iteration (public for benchmarks and tests).
+  train::IterationStats iterate() {
+    using clock = std::chrono::steady_clock;
+    const auto seconds = [](clock::time_point a, clock::time_point b) {
+      return std::chrono::duration<double>(b - a).count();
+    };
+    train::IterationStats st;
+    const Index N = config_.run.num_processes, T = config_.run.policy_num_steps;
+    auto t0 = clock::now();
+
+    // 1. The VAE changed since the running trajectories were encoded: encode them again.
+    vae_.encode_running(belief_, hidden_);
+    storage_.set_initial_inputs(inputs(obs_, belief_, tasks_));
+    auto t1 = clock::now();
+    st.times.vae += seconds(t0, t1);
+
+    // 2. The rollout.
+    bonus::BonusBatch<Scalar>& batch = batch_;
+    if constexpr (has_bonus) resize_batch(N, T);
+    double reward_sum = 0;
+    std::vector<Index> ids(static_cast<std::size_t>(N), 0);
+    for (Index t = 0; t < T; ++t) {
+      const rl::PolicyInput<Scalar> in = inputs(obs_, belief_, tasks_);
+      const auto a = policy_.act(in, act_rng_);
+      if constexpr (env::HasTaskIds<Env>)
+        for (Index i = 0; i < N; ++i) ids[std::size_t(i)] = venv_.env(i).env().task_id();
+      const Matrix<Scalar> prev = obs_.template cast<Scalar>();
+      const env::VecStep s = venv_.step(a.env_actions.template cast<double>());
+      const RowVector<double> r_norm = reward_norm_(s.rewards, s.done);
+      const Matrix<Scalar> next = s.observations.template cast<Scalar>();
+      const Matrix<Scalar> r = s.rewards.template cast<Scalar>();
+      reward_sum += s.rewards.sum();
+
+      // b_{t+1}: one encoder step from (a_t, s_{t+1}, r_{t+1}); the posterior that has seen
+      // the step is what the bonus scores, also where the meta-episode just ended.
+      vae_.encoder().step(a.actions, next, r, hidden_, posterior_);
+      vae_.buffer().insert(prev, a.actions, r, next, s.done, s.tasks.template cast<Scalar>(),
+                           env::HasTaskIds<Env> ? ids : std::vector<Index>{});
+      if constexpr (has_bonus) {
+        const Index c = t * N;
+        batch.prev_states.middleCols(c, N) = prev;
+        batch.actions.middleCols(c, N) = a.actions;
+        batch.rewards.middleCols(c, N) = r;
+        batch.next_states.middleCols(c, N) = next;
+        batch.beliefs.mean.middleCols(c, N) = posterior_.mean;
+        batch.beliefs.logvar.middleCols(c, N) = posterior_.logvar;
+        batch.done.segment(c, N) = s.done;
+      }
+      // Where the meta-episode ended the task changed: the belief restarts at the prior.
+      belief_ = posterior_;
+      if (s.done.any()) {
+        vae::RnnEncoder<Scalar>::reset_where(hidden_, s.done);
+        const vae::Belief<Scalar> prior = vae_.encoder().prior(1);
+        for (Index i = 0; i < N; ++i)
+          if (s.done(i) != 0) {
+            belief_.mean.col(i) = prior.mean.col(0);
+            belief_.logvar.col(i) = prior.logvar.col(0);
+          }
+      }
+      obs_ = s.next_observations;
+      tasks_ = s.next_tasks;
+      storage_.insert(inputs(obs_, belief_, tasks_), a.actions, a.log_probs, a.values, r.row(0),
+                      r_norm.template cast<Scalar>(),
+                      (1.0 - s.done.array()).matrix().template cast<Scalar>(),
+                      (1.0 - s.time_limit.array()).matrix().template cast<Scalar>());
+      if (policy_.config().state.dim > 0) storage_.set_next_states(next);
+      frames_ += double(N);
+    }
+    st.reward_raw = reward_sum / double(N * T);
+    auto t2 = clock::now();
+    st.times.rollout += seconds(t1, t2);
+
+    // 3. The updates, once enough data is collected.
+    const bool collecting =
+        vae_.buffer().size() == 0 || double(config_.run.precollect_len) > frames_;
+    if (!collecting) {
+      if (has_bonus && !bonus_fitted_) {
+        // Warm-up: score one rollout (this sets the bonus's input and return statistics) and
+        // fit the bonus once, as if at the end of training, before the first real update.
+        if constexpr (has_bonus) (void)bonus_.reward(batch, &vae_, update_rng_);
+        auto t3 = clock::now();
+        st.times.bonus += seconds(t2, t3);
+        bonus_.update(config_.run.num_frames, &vae_, update_rng_);
+        st.times.rnd += seconds(t3, clock::now());
+        bonus_fitted_ = true;
+      } else if (iteration_ > 0) {
+        update(st, t2);
+      }
+    }
+    storage_.after_update();
+    ++iteration_;
+    st.iteration = iteration_;
+    st.frames = frames_;
+    elapsed_ += st.times.total();
+    total_times_ += st.times;
+    return st;
+  }
+
+  /// Evaluates the current policy on `tasks` fresh tasks drawn with `seed`: one meta-episode
+  /// each (max_rollouts_per_task MDP episodes), deterministic actions, the belief updated
+  /// online from the prior. The first `record` meta-episodes are kept step by step.
+  [[nodiscard]] train::EvalReport evaluate(Index tasks, std::uint64_t seed, Index record = 0) {
+    detail::require_positive("Agent::evaluate: tasks", tasks);
+    const Index k = config_.run.max_rollouts_per_task;
+    env::VecEnv<Env> envs(prototype_, tasks, seed, env_options(options_, k));
+    Rng rng(seed);
+    Matrix<double> obs = envs.reset();
+    Matrix<double> task = envs.tasks();
+    vae::Belief<Scalar> belief = vae_.encoder().prior(tasks), post;
+    Matrix<Scalar> hidden = Matrix<Scalar>::Zero(vae_.encoder().hidden_size(), tasks);
+    train::EvalReport rep;
+    rep.frames = frames_;
+    rep.iteration = iteration_;
+    rep.returns = Matrix<double>::Zero(k, tasks);
+    bool success_defined = false;
+    Matrix<double> success = Matrix<double>::Zero(k, tasks);
+    record = std::min(record, tasks);
+    rep.records.resize(std::size_t(record));
+    std::vector<std::vector<Vector<double>>> path(static_cast<std::size_t>(record));
+    for (Index j = 0; j < record; ++j) {
+      rep.records[std::size_t(j)].task = task.col(j);
+      path[std::size_t(j)].push_back(obs.col(j));
+    }
+    std::vector<Index> episode(std::size_t(tasks), 0);
+    for (Index step = 0; step < envs.horizon(); ++step) {
+      const auto a = policy_.act(inputs(obs, belief, task), rng, /*deterministic=*/true);
+      const env::VecStep s = envs.step(a.env_actions.template cast<double>());
+      vae_.encoder().step(a.actions, s.observations.template cast<Scalar>(),
+                          s.rewards.template cast<Scalar>(), hidden, post);
+      belief = post;
+      for (Index j = 0; j < tasks; ++j) {
+        const Index e = std::min(episode[std::size_t(j)], k - 1);
+        rep.returns(e, j) += s.rewards(j);
+        if (const auto& ok = s.infos[std::size_t(j)].success) {
+          success_defined = true;
+          if (*ok) success(e, j) = 1;
+        }
+        if (j < record) {
+          auto& r = rep.records[std::size_t(j)];
+          path[std::size_t(j)].push_back(s.observations.col(j));
+          r.rewards.push_back(s.rewards(j));
+          r.episode.push_back(e);
+        }
+        if (s.done_mdp(j) != 0) ++episode[std::size_t(j)];
+      }
+      if (s.done.all()) break;
+      obs = s.next_observations;
+    }
+    for (Index j = 0; j < record; ++j) {
+      auto& p = path[std::size_t(j)];
+      auto& m = rep.records[std::size_t(j)].observations;
+      m.resize(p.front().size(), Index(p.size()));
+      for (std::size_t c = 0; c < p.size(); ++c) m.col(Index(c)) = p[c];
+    }
+    if (success_defined) rep.success = success;
+    return rep;
+  }
+
+  /// Saves or restores the whole training state (see core/archive.hpp): everything a run
+  /// needs to continue bit-exactly.
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("frames", frames_);
+    ar("iteration", iteration_);
+    ar("elapsed", elapsed_);
+    ar("bonus_fitted", bonus_fitted_);
+    ar("envs", venv_);
+    ar("belief_model", vae_);
+    ar("policy", policy_);
+    ar("ppo", ppo_);
+    ar("storage", storage_);
+    ar("reward_normaliser", reward_norm_);
+    ar("bonus", bonus_);
+    ar("act_rng", act_rng_);
+    ar("update_rng", update_rng_);
+    ar("obs", obs_);
+    ar("tasks", tasks_);
+    ar("belief_mean", belief_.mean);
+    ar("belief_logvar", belief_.logvar);
+    ar("hidden", hidden_);
+  }
+
+ private:
+  /// Fills the sizes that come from the environment and ties the shared fields together.
+  static train::AgentConfig prepare(train::AgentConfig c, const Env& e) {
+    c.validate();
+    detail::require(!(c.policy.norm_actions_pre_sampling && c.policy.norm_actions_post_sampling),
+                    "norm_actions_pre_sampling and norm_actions_post_sampling: choose one");
+    const Index k = c.run.max_rollouts_per_task;
+    env::Bamdp<Env> probe(e, k);
+    c.vae.state_dim = probe.observation_dim();
+    if constexpr (env::DiscreteActions<Env>)
+      c.vae.action_dim = 1;
+    else
+      c.vae.action_dim = e.action_space().dim();
+    c.vae.task_dim = e.task_dim();
+    if constexpr (env::HasTaskIds<Env>) c.vae.num_tasks = e.num_tasks();
+    c.vae.squash_actions = c.policy.norm_actions_post_sampling;
+    c.vae.validate();
+    c.bonus.gamma = c.policy.policy_gamma;
+    c.bonus.num_frames = c.run.num_frames;
+    const double per_iteration = double(c.run.num_processes * c.run.policy_num_steps);
+    c.ppo.total_updates = std::max<long long>(1, (long long)(c.run.num_frames / per_iteration));
+    return c;
+  }
+
+  static typename env::VecEnv<Env>::Options env_options(const AgentOptions& o, Index k) {
+    typename env::VecEnv<Env>::Options v;
+    v.threads = o.threads;
+    v.episodes_per_task = k;
+    return v;
+  }
+
+  static rl::PolicyConfig policy_config(const train::AgentConfig& c, const env::VecEnv<Env>& v) {
+    const auto& p = c.policy;
+    rl::PolicyConfig pc;
+    if (p.pass_state_to_policy)
+      pc.state = {v.observation_dim(), p.norm_state_for_policy, p.policy_state_embedding_dim};
+    if (p.pass_latent_to_policy)
+      pc.latent = {2 * c.vae.latent_dim, p.norm_latent_for_policy, p.policy_latent_embedding_dim};
+    if (p.pass_task_to_policy)
+      pc.task = {v.task_dim(), p.norm_task_for_policy, p.policy_task_embedding_dim};
+    pc.layers = p.policy_layers;
+    if constexpr (env::DiscreteActions<Env>) {
+      pc.discrete = true;
+      pc.action_dim = v.action_space().n;
+    } else {
+      pc.action_dim = v.action_dim();
+    }
+    pc.init_std = p.policy_init_std;
+    pc.squash_mean = p.norm_actions_pre_sampling;
+    pc.squash_actions = p.norm_actions_post_sampling;
+    return pc;
+  }
+
+  /// The policy's inputs from observations, beliefs and tasks (one column per environment).
+  rl::PolicyInput<Scalar> inputs(const Matrix<double>& obs, const vae::Belief<Scalar>& b,
+                                 const Matrix<double>& tasks) const {
+    rl::PolicyInput<Scalar> in;
+    const rl::PolicyConfig& pc = policy_.config();
+    if (pc.state.dim > 0) in.state = obs.template cast<Scalar>();
+    if (pc.latent.dim > 0) {
+      in.latent.resize(2 * b.mean.rows(), b.mean.cols());
+      in.latent << b.mean, b.logvar;
+    }
+    if (pc.task.dim > 0) in.task = tasks.template cast<Scalar>();
+    return in;
+  }
+
+  void resize_batch(Index N, Index T) {
+    const Index S = venv_.observation_dim(), L = config_.vae.latent_dim;
+    auto& b = batch_;
+    b.num_envs = N;
+    b.prev_states.resize(S, T * N);
+    b.next_states.resize(S, T * N);
+    b.actions.resize(policy_.action_rows(), T * N);
+    b.rewards.resize(1, T * N);
+    b.beliefs.mean.resize(L, T * N);
+    b.beliefs.logvar.resize(L, T * N);
+    b.done.resize(T * N);
+  }
+
+  /// Step 3 of the iteration: bonus, returns, PPO, the VAE, the bonus's own update.
+  void update(train::IterationStats& st, std::chrono::steady_clock::time_point t2) {
+    using clock = std::chrono::steady_clock;
+    const auto seconds = [](clock::time_point a, clock::time_point b) {
+      return std::chrono::duration<double>(b - a).count();
+    };
+    const auto& p = config_.policy;
+    RowVector<Scalar> rewards =
+        p.norm_rew_for_policy ? storage_.rewards_normalised : storage_.rewards_raw;
+    if constexpr (has_bonus) {
+      const bonus::BonusValue<Scalar> v = bonus_.reward(batch_, &vae_, update_rng_);
+      storage_.rewards_bonus = v.total;
+      rewards += v.total;
+      st.bonus = double(v.total.mean());
+      for (const auto& [name, part] : v.parts)
+        st.bonus_parts.emplace_back(name, double(part.mean()));
+    }
+    auto t3 = clock::now();
+    st.times.bonus += seconds(t2, t3);
+
+    const RowVector<Scalar> next_value = policy_.value(inputs(obs_, belief_, tasks_));
+    storage_.compute_returns(next_value, rewards, Scalar(p.policy_gamma), Scalar(p.policy_tau),
+                             p.use_proper_time_limits);
+    st.ppo = ppo_.update(storage_, update_rng_);
+    auto t4 = clock::now();
+    st.times.ppo += seconds(t3, t4);
+
+    for (Index u = 0; u < config_.run.num_vae_updates; ++u) st.vae = vae_.update();
+    auto t5 = clock::now();
+    st.times.vae += seconds(t4, t5);
+
+    if constexpr (has_bonus) {
+      bonus_.update(frames_, &vae_, update_rng_);
+      st.rnd_loss = train::last_rnd_loss(bonus_);
+    }
+    st.times.rnd += seconds(t5, clock::now());
+    st.updated = true;
+  }
+
+  train::AgentConfig config_;
+  std::uint64_t seed_;
+  AgentOptions options_;
+  Env prototype_;
+  env::VecEnv<Env> venv_;
+  Encoder vae_;
+  Rng init_rng_;
+  rl::ActorCritic<Scalar> policy_;
+  rl::Ppo<Scalar, Optimizer> ppo_;
+  rl::RolloutStorage<Scalar> storage_;
+  env::RewardNormaliser reward_norm_;
+  BonusModel bonus_;
+  Rng act_rng_, update_rng_;
+
+  Matrix<double> obs_, tasks_;
+  vae::Belief<Scalar> belief_, posterior_;
+  Matrix<Scalar> hidden_;
+  bonus::BonusBatch<Scalar> batch_;
+  double frames_ = 0;
+  Index iteration_ = 0;
+  double elapsed_ = 0;
+  bool bonus_fitted_ = false;
+  train::PhaseTimes total_times_;
+};
+
+}  // namespace hyperx

@@ -1,0 +1,358 @@
+// The callbacks shipped with the library: a progress line, metrics as CSV (one row per
+// evaluation) and JSON lines (one object per iteration), periodic checkpoints, and a budget.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "hyperx/bonus/compose.hpp"
+#include "hyperx/train/checkpoint.hpp"
+#include "hyperx/train/report.hpp"
+
+#if defined(__unix__) || defined(__APPLE__)
+#include <unistd.h>
+#endif
+
+namespace hyperx::train {
+
+/// The names of the parts a bonus type reports, in order (the metrics' bonus columns).
+template <class B>
+struct BonusPartNames {
+  static std::vector<std::string> get() {
+    if constexpr (requires { B::name; }) return {std::string(B::name) + "_raw"};
+    return {};
+  }
+};
+template <class I>
+struct BonusPartNames<bonus::Normalised<I>> {
+  static std::vector<std::string> get() {
+    auto v = BonusPartNames<I>::get();
+    v.emplace_back(I::name);
+    return v;
+  }
+};
+template <class I>
+struct BonusPartNames<bonus::Annealed<I>> {
+  static std::vector<std::string> get() {
+    auto v = BonusPartNames<I>::get();
+    v.emplace_back("annealed_total");
+    return v;
+  }
+};
+template <class... Bs>
+struct BonusPartNames<bonus::Sum<Bs...>> {
+  static std::vector<std::string> get() {
+    std::vector<std::string> v;
+    (
+        [&] {
+          for (auto& n : BonusPartNames<Bs>::get()) v.push_back(n);
+        }(),
+        ...);
+    return v;
+  }
+};
+
+namespace callbacks_detail {
+
+inline std::string number(double v) {
+  if (std::isnan(v)) return "";
+  std::ostringstream s;
+  s.precision(9);
+  s << v;
+  return s.str();
+}
+
+/// Compact counts: 950, 12.5k, 2.0M.
+inline std::string compact(double v) {
+  char buf[32];
+  if (std::abs(v) >= 1e6)
+    std::snprintf(buf, sizeof buf, "%.2fM", v / 1e6);
+  else if (std::abs(v) >= 1e4)
+    std::snprintf(buf, sizeof buf, "%.1fk", v / 1e3);
+  else
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+  return buf;
+}
+
+inline std::string duration(double s) {
+  char buf[32];
+  if (!std::isfinite(s) || s < 0) return "?";
+  const long t = long(s + 0.5);
+  if (t >= 3600)
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
+  else if (t >= 60)
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%lds", t);
+  return buf;
+}
+
+/// Keeps the header and the rows whose first column (the iteration) is at most `iteration`:
+/// what a resumed run reuses of a log written past its checkpoint.
+inline void truncate_log(const std::filesystem::path& path, Index iteration, bool has_header) {
+  std::ifstream in(path);
+  if (!in) return;
+  std::vector<std::string> keep;
+  std::string line;
+  bool first = true;
+  while (std::getline(in, line)) {
+    if (first && has_header) {
+      keep.push_back(line);
+      first = false;
+      continue;
+    }
+    first = false;
+    std::size_t i = 0;
+    while (i < line.size() && !std::isdigit(static_cast<unsigned char>(line[i]))) ++i;
+    const Index it = i < line.size() ? Index(std::stoll(line.substr(i))) : 0;
+    if (it <= iteration) keep.push_back(line);
+  }
+  in.close();
+  std::ofstream out(path, std::ios::trunc);
+  for (const auto& l : keep) out << l << '\n';
+}
+
+}  // namespace callbacks_detail
+
+/// One metrics row per evaluation into `<dir>/metrics.csv`: iteration, frames, wall time,
+/// return (mean and 95% CI) and success per episode, the meta-episode return, and the last
+/// iteration's training reward, bonus parts and losses. A resumed run first drops the rows
+/// after its checkpoint, so the file is what an uninterrupted run writes.
+class CsvLog {
+ public:
+  explicit CsvLog(std::filesystem::path dir) : dir_(std::move(dir)) {}
+
+  [[nodiscard]] std::filesystem::path path() const { return dir_ / "metrics.csv"; }
+
+  template <class Agent>
+  void on_begin(Agent& agent) {
+    std::filesystem::create_directories(dir_);
+    parts_ = BonusPartNames<typename Agent::bonus_type>::get();
+    if (agent.iteration() > 0 && std::filesystem::exists(path())) {
+      callbacks_detail::truncate_log(path(), agent.iteration(), true);
+      header_written_ = true;
+    } else {
+      std::ofstream(path(), std::ios::trunc);
+    }
+  }
+
+  template <class Agent>
+  void on_evaluation(Agent&, const EvalReport& report) {
+    pending_ = report;
+    has_pending_ = true;
+  }
+
+  template <class Agent>
+  void on_iteration(Agent& agent, const IterationStats& st) {
+    if (!has_pending_) return;
+    has_pending_ = false;
+    const EvalReport& r = pending_;
+    using callbacks_detail::number;
+    std::ofstream out(path(), std::ios::app);
+    detail::require(bool(out), "CsvLog: cannot write '", path().string(), "'");
+    if (!header_written_) {
+      out << "iteration,frames,wall_time";
+      for (Index k = 0; k < r.episodes(); ++k)
+        out << ",return_ep" << k + 1 << ",return_ci95_ep" << k + 1;
+      if (r.has_success())
+        for (Index k = 0; k < r.episodes(); ++k) out << ",success_ep" << k + 1;
+      out << ",meta_return,train_reward,bonus_total";
+      for (const auto& n : parts_) out << ",bonus_" << n;
+      out << ",ppo_value_loss,ppo_action_loss,ppo_entropy,ppo_approx_kl,ppo_clip_fraction"
+             ",vae_loss,vae_reward,vae_state,vae_task,vae_kl,rnd_loss\n";
+      header_written_ = true;
+    }
+    out << st.iteration << ',' << number(st.frames) << ',' << number(agent.elapsed());
+    for (Index k = 0; k < r.episodes(); ++k) {
+      const Summary s = r.episode_return(k);
+      out << ',' << number(s.mean) << ',' << number(s.ci95);
+    }
+    if (r.has_success())
+      for (Index k = 0; k < r.episodes(); ++k) out << ',' << number(r.success_rate(k));
+    out << ',' << number(r.meta_return().mean) << ',' << number(st.reward_raw) << ','
+        << number(st.bonus);
+    for (const auto& n : parts_) {
+      double v = std::nan("");
+      for (const auto& [name, value] : st.bonus_parts)
+        if (name == n) v = value;
+      out << ',' << number(v);
+    }
+    const auto& p = st.ppo;
+    const auto& v = st.vae;
+    out << ',' << number(p.value_loss) << ',' << number(p.action_loss) << ',' << number(p.entropy)
+        << ',' << number(p.approx_kl) << ',' << number(p.clip_fraction) << ',' << number(v.total)
+        << ',' << number(v.reward) << ',' << number(v.state) << ',' << number(v.task) << ','
+        << number(v.kl) << ',' << number(st.rnd_loss) << '\n';
+  }
+
+ private:
+  std::filesystem::path dir_;
+  std::vector<std::string> parts_;
+  EvalReport pending_;
+  bool has_pending_ = false, header_written_ = false;
+};
+
+/// One JSON object per iteration into `<dir>/iterations.jsonl` (losses, bonus parts, phase
+/// timings); truncated to the checkpoint on resume like CsvLog.
+class JsonLines {
+ public:
+  explicit JsonLines(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  [[nodiscard]] std::filesystem::path path() const { return dir_ / "iterations.jsonl"; }
+
+  template <class Agent>
+  void on_begin(Agent& agent) {
+    std::filesystem::create_directories(dir_);
+    if (agent.iteration() > 0)
+      callbacks_detail::truncate_log(path(), agent.iteration(), false);
+    else
+      std::ofstream(path(), std::ios::trunc);
+  }
+
+  template <class Agent>
+  void on_iteration(Agent&, const IterationStats& st) {
+    using callbacks_detail::number;
+    const auto num = [](double v) { return std::isfinite(v) ? number(v) : std::string("null"); };
+    std::ofstream out(path(), std::ios::app);
+    out << "{\"iteration\": " << st.iteration << ", \"frames\": " << num(st.frames)
+        << ", \"updated\": " << (st.updated ? "true" : "false")
+        << ", \"train_reward\": " << num(st.reward_raw) << ", \"bonus\": " << num(st.bonus);
+    for (const auto& [name, value] : st.bonus_parts)
+      out << ", \"bonus_" << name << "\": " << num(value);
+    out << ", \"ppo_value_loss\": " << num(st.ppo.value_loss)
+        << ", \"ppo_action_loss\": " << num(st.ppo.action_loss)
+        << ", \"ppo_entropy\": " << num(st.ppo.entropy) << ", \"vae_loss\": " << num(st.vae.total)
+        << ", \"rnd_loss\": " << num(st.rnd_loss)
+        << ", \"seconds\": {\"rollout\": " << num(st.times.rollout)
+        << ", \"bonus\": " << num(st.times.bonus) << ", \"ppo\": " << num(st.times.ppo)
+        << ", \"vae\": " << num(st.times.vae) << ", \"rnd\": " << num(st.times.rnd) << "}}\n";
+  }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+/// Saves a checkpoint to `dir` every `every` iterations (0: the config's save_interval) and at
+/// the end.
+class PeriodicCheckpoint {
+ public:
+  explicit PeriodicCheckpoint(std::filesystem::path dir, Index every = 0)
+      : dir_(std::move(dir)), every_(every) {}
+
+  template <class Agent>
+  void on_iteration(Agent& agent, const IterationStats& st) {
+    const Index every = every_ > 0 ? every_ : agent.config().run.save_interval;
+    if (st.iteration % every == 0) save_checkpoint(agent, dir_);
+  }
+  template <class Agent>
+  void on_end(Agent& agent) {
+    save_checkpoint(agent, dir_);
+  }
+
+ private:
+  std::filesystem::path dir_;
+  Index every_;
+};
+
+/// Stops training after `max_frames` frames or `max_seconds` of wall time (either may be 0 for
+/// no limit), counted from the start of this train() call.
+class Budget {
+ public:
+  explicit Budget(double max_frames = 0, double max_seconds = 0)
+      : max_frames_(max_frames), max_seconds_(max_seconds) {}
+
+  template <class Agent>
+  void on_begin(Agent& agent) {
+    start_ = std::chrono::steady_clock::now();
+    start_frames_ = agent.frames();
+  }
+  template <class Agent>
+  bool on_iteration(Agent& agent, const IterationStats&) {
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    return (max_frames_ > 0 && agent.frames() - start_frames_ >= max_frames_) ||
+           (max_seconds_ > 0 && s >= max_seconds_);
+  }
+
+ private:
+  double max_frames_, max_seconds_;
+  std::chrono::steady_clock::time_point start_{};
+  double start_frames_ = 0;
+};
+
+/// One progress line (frames, frames/s, iteration, last evaluation return per episode, losses,
+/// ETA), redrawn in place on a terminal; on a pipe or file, one plain line per evaluation.
+class Progress {
+ public:
+  explicit Progress(std::FILE* out = stdout, double redraw_seconds = 0.5)
+      : out_(out), redraw_(redraw_seconds) {
+#if defined(__unix__) || defined(__APPLE__)
+    tty_ = ::isatty(::fileno(out_)) != 0;
+#endif
+  }
+
+  template <class Agent>
+  void on_begin(Agent& agent) {
+    start_ = last_ = std::chrono::steady_clock::now();
+    start_frames_ = agent.frames();
+  }
+  template <class Agent>
+  void on_evaluation(Agent&, const EvalReport& r) {
+    eval_.clear();
+    for (Index k = 0; k < r.episodes(); ++k) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%s%.2f", k ? " " : "", r.episode_return(k).mean);
+      eval_ += buf;
+    }
+    evaluated_ = true;
+  }
+  template <class Agent>
+  void on_iteration(Agent& agent, const IterationStats& st) {
+    const auto now = std::chrono::steady_clock::now();
+    const bool due =
+        tty_ ? std::chrono::duration<double>(now - last_).count() >= redraw_ : evaluated_;
+    evaluated_ = false;
+    if (!due && !agent.done()) return;
+    last_ = now;
+    std::fputs(tty_ ? "\r\033[K" : "", out_);
+    std::fputs(line(agent, st, now).c_str(), out_);
+    if (!tty_) std::fputc('\n', out_);
+    std::fflush(out_);
+  }
+  template <class Agent>
+  void on_end(Agent&) {
+    if (tty_) std::fputc('\n', out_);
+    std::fflush(out_);
+  }
+
+ private:
+  template <class Agent>
+  std::string line(Agent& agent, const IterationStats& st,
+                   std::chrono::steady_clock::time_point now) const {
+    using namespace callbacks_detail;
+    const double secs = std::chrono::duration<double>(now - start_).count();
+    const double fps = secs > 0 ? (agent.frames() - start_frames_) / secs : 0;
+    const double left = agent.config().run.num_frames - agent.frames();
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "frames %s/%s | %s fps | it %ld | eval return %s | ppo %.3g vae %.3g | ETA %s",
+                  compact(agent.frames()).c_str(), compact(agent.config().run.num_frames).c_str(),
+                  compact(fps).c_str(), long(st.iteration), eval_.empty() ? "-" : eval_.c_str(),
+                  st.ppo.loss, st.vae.total, duration(fps > 0 ? left / fps : -1).c_str());
+    return buf;
+  }
+
+  std::FILE* out_;
+  double redraw_;
+  bool tty_ = false, evaluated_ = false;
+  std::chrono::steady_clock::time_point start_{}, last_{};
+  double start_frames_ = 0;
+  std::string eval_;
+};
+
+}  // namespace hyperx::train

@@ -1,0 +1,178 @@
+// The paper's hyperparameters per environment: the seed's table (HyperX appendix C.6) first,
+// the authors' configuration files where the seed is silent. Where the two disagree the seed's
+// value is used and the code's is named in a comment (docs/training.md lists them).
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hyperx/train/config.hpp"
+
+namespace hyperx::presets {
+
+/// Treasure Mountain (seed B.3; the authors' args_treasure_hyperx.py). The defaults of the
+/// config structs are this preset; it is spelled out here so it reads as the table.
+inline train::AgentConfig treasure_mountain() {
+  train::AgentConfig c;
+  c.env_name = "treasure_mountain";
+  auto& r = c.run;
+  r.num_frames = 8e7;  // seed C.5 (the code: 1e8)
+  r.num_processes = 16;
+  r.policy_num_steps = 150;
+  r.max_rollouts_per_task = 1;
+  r.precollect_len = 100;
+  r.num_vae_updates = 1;
+  r.eval_interval = 50;
+  r.save_interval = 500;
+  auto& p = c.policy;
+  p.policy_layers = {128, 128, 128};
+  p.norm_state_for_policy = true;
+  p.norm_latent_for_policy = false;
+  p.policy_gamma = 0.97;
+  p.policy_tau = 0.9;
+  p.norm_rew_clip_param = 100;
+  p.use_proper_time_limits = true;
+  c.ppo.lr = 7e-4;
+  c.ppo.clip_param = 0.05;
+  c.ppo.num_epochs = 2;
+  c.ppo.num_minibatch = 8;
+  c.ppo.entropy_coef = 0.001;
+  auto& v = c.vae;
+  v.action_embedding_size = 16;
+  v.state_embedding_size = 32;
+  v.reward_embedding_size = 16;
+  v.latent_dim = 25;
+  v.decode_state = true;
+  v.normalise_rew_targets = true;
+  v.rew_loss_coeff = 1.0;  // seed (the code: 0.01)
+  v.kl_weight = 1.0;
+  v.vae_avg_elbo_terms = true;
+  v.vae_batch_num_trajs = 15;
+  v.size_vae_buffer = 10000;
+  auto& b = c.bonus;
+  b.weight_exploration_bonus_hyperstate = 1.0;
+  b.weight_exploration_bonus_vae_error = 1.0;
+  b.intrinsic_rew_clip_rewards.reset();
+  b.size_rpf_buffer = 10000;
+  return c;
+}
+
+/// Multi-Stage GridWorld (seed C.1.2; the authors' args_room_hyperx.py).
+inline train::AgentConfig gridworld() {
+  train::AgentConfig c;
+  c.env_name = "gridworld";
+  auto& r = c.run;
+  r.num_frames = 1e8;
+  r.policy_num_steps = 100;
+  r.precollect_len = 5000;
+  r.eval_interval = 250;
+  auto& p = c.policy;
+  p.policy_layers = {64};
+  p.policy_state_embedding_dim = 32;
+  p.policy_latent_embedding_dim = 32;
+  p.norm_latent_for_policy = true;
+  p.norm_task_for_policy = true;
+  p.policy_gamma = 0.98;
+  p.policy_tau = 0.95;
+  p.norm_rew_clip_param = 10;
+  p.use_proper_time_limits = false;
+  c.ppo.clip_param = 0.05;
+  c.ppo.num_epochs = 8;
+  c.ppo.num_minibatch = 4;
+  c.ppo.entropy_coef = 0.1;
+  auto& v = c.vae;
+  v.action_embedding_size = 0;
+  v.reward_embedding_size = 8;
+  v.latent_dim = 10;
+  v.kl_weight = 0.1;
+  v.decode_state = false;
+  v.input_prev_state = false;
+  v.input_action = false;
+  v.reward_decoder_layers = {64, 64};
+  v.state_decoder_layers = {32, 32};
+  v.task_decoder_layers = {32, 32};
+  v.normalise_rew_targets = false;  // not set for this environment in seed or code
+  v.vae_avg_elbo_terms = false;
+  v.vae_batch_num_trajs = 25;
+  v.size_vae_buffer = 100000;
+  auto& b = c.bonus;
+  b.intrinsic_rew_clip_rewards = 10.0;
+  b.weight_exploration_bonus_hyperstate = 10.0;
+  b.weight_exploration_bonus_state = 10.0;
+  b.weight_exploration_bonus_belief = 10.0;
+  b.weight_exploration_bonus_vae_error = 1.0;
+  b.size_rpf_buffer = 10000000;
+  return c;
+}
+
+/// Sparse 2D Navigation, the sparse point robot (seed B.2; args_pointrobot_sparse_hyperx.py).
+inline train::AgentConfig point_robot() {
+  train::AgentConfig c;
+  c.env_name = "point_robot";
+  auto& r = c.run;
+  r.num_frames = 5e7;  // seed C.5 (the code: 2e7)
+  r.policy_num_steps = 600;
+  r.max_rollouts_per_task = 3;
+  r.precollect_len = 5000;
+  r.num_vae_updates = 3;
+  r.eval_interval = 25;
+  auto& p = c.policy;
+  p.policy_layers = {128, 128, 128};
+  p.policy_state_embedding_dim = 64;
+  p.policy_latent_embedding_dim = 64;
+  p.norm_latent_for_policy = true;
+  p.norm_task_for_policy = true;
+  p.norm_actions_pre_sampling = true;
+  p.policy_gamma = 0.99;
+  p.policy_tau = 0.9;
+  p.norm_rew_clip_param = 100000;
+  c.ppo.clip_param = 0.1;
+  c.ppo.num_epochs = 2;
+  c.ppo.num_minibatch = 8;
+  c.ppo.entropy_coef = 0.001;
+  auto& v = c.vae;
+  v.latent_dim = 5;
+  v.decode_state = false;
+  v.normalise_rew_targets = false;
+  v.vae_avg_elbo_terms = false;
+  v.vae_subsample_elbos = 50;
+  v.vae_subsample_decodes = 50;
+  v.vae_batch_num_trajs = 10;
+  v.size_vae_buffer = 10000;
+  auto& b = c.bonus;
+  b.weight_exploration_bonus_hyperstate = 0.1;  // seed (the code: 0.01)
+  b.weight_exploration_bonus_vae_error = 1.0;   // seed (the code: 0.1)
+  b.intrinsic_rew_clip_rewards.reset();
+  b.size_rpf_buffer = 10000;
+  return c;
+}
+
+/// A preset by name.
+struct Preset {
+  std::string name, description;
+  std::function<train::AgentConfig()> make;
+};
+
+inline const std::vector<Preset>& all() {
+  static const std::vector<Preset> presets{
+      {"treasure_mountain", "Treasure Mountain (seed B.3): climb to see the treasure, or circle",
+       treasure_mountain},
+      {"gridworld", "Multi-Stage GridWorld (seed C.1.2): goals G1, G2, G3 in order", gridworld},
+      {"point_robot", "Sparse 2D Navigation (seed B.2): goal on a semicircle, 3 episodes",
+       point_robot},
+  };
+  return presets;
+}
+
+/// The preset `name`; throws hyperx::Error listing the valid names otherwise.
+inline train::AgentConfig by_name(const std::string& name) {
+  std::string names;
+  for (const Preset& p : all()) {
+    if (p.name == name) return p.make();
+    names += (names.empty() ? "" : ", ") + p.name;
+  }
+  throw Error("unknown preset '" + name + "'; expected one of: " + names);
+}
+
+}  // namespace hyperx::presets

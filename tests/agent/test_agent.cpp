@@ -1,0 +1,321 @@
+// The agent: configuration by name, compile-time compositions on every environment,
+// determinism, bit-exact resume from a checkpoint, atomic checkpoints and the metrics log.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <hyperx/agent.hpp>
+
+namespace hyperx {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A small Treasure Mountain configuration: the preset's structure at test sizes.
+train::AgentConfig small(train::AgentConfig c = presets::treasure_mountain()) {
+  for (const char* kv :
+       {"num_processes=4", "policy_num_steps=50", "precollect_len=0", "eval_interval=2",
+        "eval_tasks=3", "save_interval=2", "policy_layers=[16]", "latent_dim=3",
+        "encoder_gru_hidden_size=16", "reward_decoder_layers=[16]", "state_decoder_layers=[16]",
+        "layers_rpf_prior=[16]", "layers_rpf_predictor=[16]", "rpf_output_dim=8",
+        "rpf_batch_size=16", "vae_batch_num_trajs=4", "size_vae_buffer=20", "num_frames=2000",
+        "ppo_num_minibatch=2"})
+    train::set_field(c, kv);
+  return c;
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::path(testing::TempDir()) / ("hyperx_agent_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+/// Everything that training changes except wall time, as bytes.
+template <class A>
+std::string state_bytes(A& agent) {
+  std::ostringstream s;
+  ArchiveWriter ar(s);
+  ar("policy", agent.policy());
+  ar("belief_model", agent.belief_model());
+  ar("bonus", agent.bonus());
+  ar("envs", agent.envs());
+  return s.str();
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// metrics.csv without its wall_time column (the only one that depends on the machine).
+std::string without_wall_time(const std::string& csv) {
+  std::stringstream in(csv), out;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    std::string cell;
+    while (std::getline(ls, cell, ',')) cells.push_back(cell);
+    for (std::size_t i = 0; i < cells.size(); ++i)
+      if (i != 2) out << cells[i] << ',';
+    out << '\n';
+  }
+  return out.str();
+}
+
+TEST(Config, SetByNameParsesEveryKindOfField) {
+  train::AgentConfig c = presets::treasure_mountain();
+  train::set_field(c, "latent_dim", "7");
+  train::set_field(c, "num_frames=2e6");
+  train::set_field(c, "policy_layers", "[64, 32]");
+  train::set_field(c, "intrinsic_rew_clip_rewards", "10");
+  train::set_field(c, "tbptt_stepsize", "None");
+  train::set_field(c, "decode_state", "false");
+  train::set_field(c, "task_pred_type", "task_description");
+  EXPECT_EQ(c.vae.latent_dim, 7);
+  EXPECT_EQ(c.run.num_frames, 2e6);
+  EXPECT_EQ(c.policy.policy_layers, (std::vector<Index>{64, 32}));
+  EXPECT_EQ(c.bonus.intrinsic_rew_clip_rewards, 10.0);
+  EXPECT_FALSE(c.vae.tbptt_stepsize.has_value());
+  EXPECT_FALSE(c.vae.decode_state);
+  EXPECT_EQ(c.vae.task_pred_type, vae::TaskPrediction::Description);
+  // Every field printed by describe() can be set back from its printed value.
+  train::AgentConfig d = presets::gridworld();
+  for (const train::FieldInfo& f : train::describe(c)) train::set_field(d, f.name, f.value);
+  d.env_name = c.env_name;
+  EXPECT_EQ(train::to_json(c), train::to_json(d));
+}
+
+TEST(Config, BadKeysAndValuesAreNamed) {
+  train::AgentConfig c = presets::treasure_mountain();
+  const auto message = [&](const std::string& kv) {
+    try {
+      train::set_field(c, kv);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("latnt_dim=3").find("did you mean 'latent_dim'"), std::string::npos);
+  EXPECT_NE(message("latent_dim=abc").find("latent_dim: expected"), std::string::npos);
+  EXPECT_NE(message("latent_dim=2.5").find("expected an integer"), std::string::npos);
+  EXPECT_NE(message("decode_state=maybe").find("decode_state: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(message("policy_layers=[64,x]").find("policy_layers"), std::string::npos);
+  EXPECT_NE(message("no_equals_sign").find("key=value"), std::string::npos);
+  // Invalid values are caught when the agent is built, naming the field.
+  train::AgentConfig bad = small();
+  train::set_field(bad, "policy_gamma=1.5");
+  try {
+    HyperXAgent<env::TreasureMountain> agent(bad, 1);
+    FAIL() << "built an agent with policy_gamma 1.5";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("policy_gamma"), std::string::npos) << e.what();
+  }
+  train::AgentConfig bad2 = small();
+  train::set_field(bad2, "latent_dim=0");
+  EXPECT_THROW((VariBadAgent<env::TreasureMountain>(bad2, 1)), Error);
+  EXPECT_THROW(presets::by_name("mountain"), Error);
+}
+
+TEST(Config, PresetsAreValidAndFollowTheSeed) {
+  for (const auto& p : presets::all()) EXPECT_NO_THROW(p.make().validate()) << p.name;
+  EXPECT_EQ(presets::treasure_mountain().vae.rew_loss_coeff, 1.0);  // seed (code: 0.01)
+  EXPECT_EQ(presets::gridworld().bonus.weight_exploration_bonus_hyperstate, 10.0);
+  EXPECT_EQ(presets::point_robot().run.max_rollouts_per_task, 3);
+  EXPECT_EQ(presets::point_robot().bonus.weight_exploration_bonus_hyperstate, 0.1);
+}
+
+/// Trains until two real updates (PPO, VAE, bonus) have happened; checks the evaluations.
+template <class A>
+void trains_a_few_iterations(const train::AgentConfig& c) {
+  A agent(c, 5);
+  struct Collect {
+    std::vector<train::EvalReport> reports;
+    int updates = 0;
+    void on_evaluation(A&, const train::EvalReport& r) { reports.push_back(r); }
+    bool on_iteration(A&, const train::IterationStats& st) {
+      if (st.updated) {
+        ++updates;
+        EXPECT_TRUE(std::isfinite(st.ppo.loss) && std::isfinite(st.vae.total));
+        EXPECT_GT(st.vae.total, 0.0);
+        // The first update still has the weight 0 the warm-up fit left (as the reference).
+        if (A::has_bonus && updates == 2) {
+          EXPECT_NE(st.bonus, 0.0);
+        }
+      }
+      return updates == 2;
+    }
+  } collect;
+  agent.train(collect);
+  EXPECT_EQ(collect.updates, 2);
+  ASSERT_GE(collect.reports.size(), 1u);
+  EXPECT_EQ(collect.reports[0].episodes(), c.run.max_rollouts_per_task);
+  EXPECT_EQ(collect.reports[0].tasks(), c.run.eval_tasks);
+  EXPECT_TRUE(collect.reports[0].returns.allFinite());
+}
+
+TEST(Agent, EveryCompositionTrainsOnEveryEnvironment) {
+  trains_a_few_iterations<HyperXAgent<env::TreasureMountain>>(small());
+  trains_a_few_iterations<VariBadAgent<env::TreasureMountain>>(small());
+  trains_a_few_iterations<HyperStateOnlyAgent<env::TreasureMountain>>(small());
+  trains_a_few_iterations<ErrorOnlyAgent<env::TreasureMountain>>(small());
+  trains_a_few_iterations<VariBadStateNoveltyAgent<env::TreasureMountain>>(small());
+  trains_a_few_iterations<HyperXAgent<env::MultiStageGridWorld>>(small(presets::gridworld()));
+  trains_a_few_iterations<HyperXAgent<env::SparsePointRobot>>(small(presets::point_robot()));
+}
+
+TEST(Agent, EvaluationRecordsMetaEpisodes) {
+  train::AgentConfig c = small(presets::point_robot());
+  HyperXAgent<env::SparsePointRobot> agent(c, 2);
+  const train::EvalReport r = agent.evaluate(5, 11, 2);
+  ASSERT_EQ(r.records.size(), 2u);
+  const Index steps = 3 * env::SparsePointRobot{}.max_episode_steps();
+  EXPECT_EQ(r.records[0].observations.cols(), steps + 1);
+  EXPECT_EQ(Index(r.records[0].rewards.size()), steps);
+  EXPECT_EQ(r.records[0].episode.back(), 2);
+  EXPECT_TRUE(r.has_success());
+  // Returns per episode are sums of the recorded rewards.
+  double first = 0;
+  for (std::size_t t = 0; t < r.records[0].rewards.size(); ++t)
+    if (r.records[0].episode[t] == 0) first += r.records[0].rewards[t];
+  EXPECT_DOUBLE_EQ(first, r.returns(0, 0));
+  // The same seed evaluates the same tasks identically.
+  EXPECT_EQ(agent.evaluate(5, 11).returns, r.returns);
+}
+
+TEST(Agent, SameSeedGivesBitIdenticalTraining) {
+  const train::AgentConfig c = small();
+  HyperXAgent<env::TreasureMountain> a(c, 9), b(c, 9), other(c, 10);
+  int updates = 0;
+  for (int i = 0; i < 6; ++i) {
+    const auto sa = a.iterate();
+    const auto sb = b.iterate();
+    (void)other.iterate();
+    updates += sa.updated;
+    EXPECT_EQ(sa.ppo.loss, sb.ppo.loss);
+    EXPECT_EQ(sa.vae.total, sb.vae.total);
+    EXPECT_EQ(sa.bonus, sb.bonus);
+  }
+  EXPECT_EQ(updates, 4);  // iteration 2 finishes the first meta-episode and fits the bonus
+  EXPECT_EQ(state_bytes(a), state_bytes(b));
+  EXPECT_NE(state_bytes(a), state_bytes(other));
+}
+
+TEST(Agent, ResumeFromACheckpointContinuesBitExactly) {
+  const train::AgentConfig c = small();
+  const fs::path dir = scratch("resume");
+  HyperXAgent<env::TreasureMountain> a(c, 3);
+  for (int i = 0; i < 3; ++i) (void)a.iterate();
+  train::save_checkpoint(a, dir / "checkpoint");
+  std::vector<train::IterationStats> after;
+  for (int i = 0; i < 3; ++i) after.push_back(a.iterate());
+
+  HyperXAgent<env::TreasureMountain> b(c, 3);
+  train::load_checkpoint(b, dir / "checkpoint");
+  EXPECT_EQ(b.iteration(), 3);
+  for (int i = 0; i < 3; ++i) {
+    const auto s = b.iterate();
+    EXPECT_TRUE(s.updated);
+    EXPECT_EQ(s.ppo.loss, after[std::size_t(i)].ppo.loss) << "iteration " << i;
+    EXPECT_EQ(s.vae.total, after[std::size_t(i)].vae.total);
+    EXPECT_EQ(s.bonus, after[std::size_t(i)].bonus);
+    EXPECT_EQ(s.rnd_loss, after[std::size_t(i)].rnd_loss);
+  }
+  EXPECT_EQ(state_bytes(a), state_bytes(b));
+  EXPECT_EQ(a.evaluate(4, 1).returns, b.evaluate(4, 1).returns);
+}
+
+TEST(Agent, CheckpointsRejectAnotherConfigurationAndCorruption) {
+  const fs::path dir = scratch("reject");
+  HyperXAgent<env::TreasureMountain> a(small(), 3);
+  (void)a.iterate();
+  train::save_checkpoint(a, dir);
+  train::AgentConfig other = small();
+  train::set_field(other, "lr_policy=1e-3");
+  HyperXAgent<env::TreasureMountain> b(other, 3);
+  try {
+    train::load_checkpoint(b, dir);
+    FAIL() << "loaded a checkpoint of another configuration";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("lr_policy"), std::string::npos) << e.what();
+  }
+  HyperXAgent<env::TreasureMountain> c(small(), 4);
+  EXPECT_THROW(train::load_checkpoint(c, dir), Error);  // another seed
+  // A flipped byte in the middle is caught by the checksum.
+  {
+    std::fstream f(train::checkpoint_file(dir), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(0, std::ios::end);
+    const auto size = f.tellg();
+    f.seekp(size / 2);
+    char ch = 0;
+    f.seekg(size / 2);
+    f.read(&ch, 1);
+    ch = char(ch ^ 0x10);
+    f.seekp(size / 2);
+    f.write(&ch, 1);
+  }
+  HyperXAgent<env::TreasureMountain> d(small(), 3);
+  EXPECT_THROW(train::load_checkpoint(d, dir), Error);
+}
+
+TEST(Agent, AFailedSaveLeavesThePreviousCheckpoint) {
+  const fs::path dir = scratch("atomic");
+  HyperXAgent<env::TreasureMountain> a(small(), 3);
+  (void)a.iterate();
+  train::save_checkpoint(a, dir);
+  const std::string before = read(train::checkpoint_file(dir));
+  (void)a.iterate();
+  fs::create_directories(dir / "agent.bin.tmp");  // the temporary file cannot be opened
+  EXPECT_THROW(train::save_checkpoint(a, dir), Error);
+  EXPECT_EQ(read(train::checkpoint_file(dir)), before);
+  fs::remove_all(dir / "agent.bin.tmp");
+  HyperXAgent<env::TreasureMountain> b(small(), 3);
+  train::load_checkpoint(b, dir);
+  EXPECT_EQ(b.iteration(), 1);
+}
+
+TEST(Agent, AResumedRunWritesTheSameMetrics) {
+  const train::AgentConfig c = small();  // 20 iterations; evaluation and checkpoint every 2
+  const fs::path full = scratch("metrics_full"), cut = scratch("metrics_cut");
+  {
+    HyperXAgent<env::TreasureMountain> a(c, 6);
+    train::CsvLog log(full);
+    a.train(log);
+  }
+  {
+    // Checkpoint at iteration 6, write a metrics row at 8, then "crash" at 9.
+    using A = HyperXAgent<env::TreasureMountain>;
+    struct SaveAt {
+      Index at;
+      fs::path dir;
+      void on_iteration(A& g, const train::IterationStats&) {
+        if (g.iteration() == at) train::save_checkpoint(g, dir);
+      }
+    };
+    struct StopAt {
+      Index at;
+      bool on_iteration(A& g, const train::IterationStats&) { return g.iteration() >= at; }
+    };
+    A a(c, 6);
+    train::CsvLog log(cut);
+    a.train(log, SaveAt{6, cut / "checkpoint"}, StopAt{9});
+    EXPECT_NE(read(cut / "metrics.csv").find("\n8,"), std::string::npos);
+  }
+  HyperXAgent<env::TreasureMountain> b(c, 6);
+  train::load_checkpoint(b, cut / "checkpoint");
+  train::CsvLog log(cut);
+  b.train(log);
+  const std::string a_csv = read(full / "metrics.csv"), b_csv = read(cut / "metrics.csv");
+  EXPECT_GT(std::count(a_csv.begin(), a_csv.end(), '\n'), 5);
+  EXPECT_EQ(without_wall_time(a_csv), without_wall_time(b_csv));
+}
+
+}  // namespace
+}  // namespace hyperx
