@@ -9,6 +9,7 @@ HYPERX_DEPS=(
   libgtest-dev              # tests
   nlohmann-json3-dev        # tests: PyTorch fixtures are JSON
   libbenchmark-dev          # kernel benchmarks
+  libcli11-dev              # the trainer CLI (examples/)
 )
 
 missing=()
