@@ -206,6 +206,10 @@ TEST(Agent, SameSeedGivesBitIdenticalTraining) {
   EXPECT_EQ(updates, 4);  // iteration 2 finishes the first meta-episode and fits the bonus
   EXPECT_EQ(state_bytes(a), state_bytes(b));
   EXPECT_NE(state_bytes(a), state_bytes(other));
+  // Stepping the environments on two threads changes nothing.
+  HyperXAgent<env::TreasureMountain> threaded(c, 9, env::TreasureMountain{}, {.threads = 2});
+  for (int i = 0; i < 6; ++i) (void)threaded.iterate();
+  EXPECT_EQ(state_bytes(a), state_bytes(threaded));
 }
 
 TEST(Agent, ResumeFromACheckpointContinuesBitExactly) {
