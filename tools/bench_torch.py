@@ -19,13 +19,12 @@ Differences from the hyperx benchmarks, by necessity:
 """
 
 import argparse
-import json
 import os
-import platform
-import re
-import statistics
 import sys
-import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from torch_bench_common import (context, emit, measure, prepare, selected,  # noqa: E402
+                                set_thread_environment)
 
 
 def parse_args():
@@ -44,12 +43,7 @@ def parse_args():
 
 
 ARGS = parse_args()
-# Before importing torch: the BLAS sizes its thread pool when it is loaded, and torch's
-# set_num_threads does not reach a generic (non-MKL) BLAS.
-os.environ["OPENBLAS_NUM_THREADS"] = str(ARGS.blas_threads or ARGS.threads)
-os.environ["OMP_NUM_THREADS"] = str(ARGS.threads)
-
-import ctypes  # noqa: E402
+set_thread_environment(ARGS.threads, ARGS.blas_threads)  # before importing torch
 
 import torch  # noqa: E402
 
@@ -65,27 +59,6 @@ def gemm_flops(m, k, n):
 def gru_forward_flops(steps, batch):
     return gemm_flops(3 * GRU_HIDDEN, GRU_INPUT, steps * batch) + gemm_flops(
         3 * GRU_HIDDEN, GRU_HIDDEN, steps * batch)
-
-
-def measure(fn):
-    """Median ns per call of fn over ARGS.repetitions runs, after a warm-up."""
-    deadline = time.perf_counter() + ARGS.warmup
-    calls = 0
-    start = time.perf_counter()
-    while True:
-        fn()
-        calls += 1
-        if time.perf_counter() >= deadline:
-            break
-    per_call = (time.perf_counter() - start) / calls
-    iterations = max(1, int(ARGS.min_time / per_call))
-    samples = []
-    for _ in range(ARGS.repetitions):
-        t0 = time.perf_counter_ns()
-        for _ in range(iterations):
-            fn()
-        samples.append((time.perf_counter_ns() - t0) / iterations)
-    return statistics.median(samples), samples, iterations
 
 
 def gemm_case(m, k, n):
@@ -174,44 +147,15 @@ NOTES = {
 }
 
 
-def blas_info():
-    """The BLAS shared objects mapped into this process, and OpenBLAS's own report."""
-    libs = set()
-    with open("/proc/self/maps") as maps:
-        for line in maps:
-            path = line.split()[-1] if len(line.split()) >= 6 else ""
-            if re.search(r"blas|lapack|mkl", os.path.basename(path)):
-                libs.add(path)
-    info = {"mapped_libraries": sorted(libs)}
-    for path in sorted(libs):
-        if "openblas" in os.path.basename(path):
-            lib = ctypes.CDLL(path)
-            lib.openblas_get_config.restype = ctypes.c_char_p
-            lib.openblas_get_corename.restype = ctypes.c_char_p
-            info["openblas_config"] = lib.openblas_get_config().decode()
-            info["openblas_core"] = lib.openblas_get_corename().decode()
-            info["openblas_num_threads"] = lib.openblas_get_num_threads()
-    return info
-
-
 def main():
-    torch.set_num_threads(ARGS.threads)
-    torch.manual_seed(1)
-    torch.mm(torch.rand(64, 64), torch.rand(64, 64))  # loads the BLAS before blas_info
-    # Free one 16 MB block first. glibc serves blocks above its mmap threshold (initially
-    # 128 KiB) with fresh mmap pages and raises the threshold when such a block is freed; until
-    # then every 800 KB temporary of torch's Adam costs page faults (measured: ~4 ms instead of
-    # ~0.2 ms per step). Any real training process has long passed this point.
-    del_me = torch.empty(4 << 20)
-    del_me.fill_(0)
-    del del_me
-    pattern = re.compile(ARGS.filter)
+    # Frees one 16 MB block first: until glibc has raised its mmap threshold, every 800 KB
+    # temporary of torch's Adam costs page faults (measured: ~4 ms instead of ~0.2 ms per step).
+    prepare(ARGS.threads, free_large_block=True)
     results = []
-    for name, make in CASES:
-        if not pattern.search(name):
-            continue
+    for name, make in selected(CASES, ARGS.filter):
         fn, items, flops = make()
-        median, samples, iterations = measure(fn)
+        median, samples, iterations, _ = measure(fn, ARGS.warmup, ARGS.min_time, ARGS.repetitions,
+                                                 per_ns=1, min_warmup_calls=1)
         entry = {"name": name, "median_ns": median, "samples_ns": samples,
                  "iterations": iterations, "items_per_second": items / (median * 1e-9)}
         if flops > 0:
@@ -221,27 +165,7 @@ def main():
         results.append(entry)
         rate = f"  {entry['GFLOP_per_s']:8.2f} GFLOP/s" if flops > 0 else ""
         print(f"{name:<52} {median / 1e3:12.1f} us{rate}", file=sys.stderr)
-    with open("/proc/loadavg") as f:
-        load = f.read().split()[:3]
-    report = {
-        "context": {
-            "torch_version": torch.__version__,
-            "python": sys.executable + " " + platform.python_version(),
-            "torch_num_threads": torch.get_num_threads(),
-            "requested_threads": ARGS.threads,
-            "repetitions": ARGS.repetitions,
-            "min_time_s": ARGS.min_time,
-            "load_avg": load,
-            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "blas": blas_info(),
-        },
-        "benchmarks": results,
-    }
-    text = json.dumps(report, indent=2)
-    if ARGS.out:
-        with open(ARGS.out, "w") as f:
-            f.write(text + "\n")
-    print(text)
+    emit({"context": context(ARGS), "benchmarks": results}, ARGS.out)
 
 
 if __name__ == "__main__":

@@ -49,14 +49,15 @@ like with like:
 """
 
 import argparse
-import ctypes
 import json
 import os
 import platform
-import re
 import statistics
 import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from torch_bench_common import blas_info, selected, set_thread_environment  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -74,10 +75,7 @@ def parse_args(argv=None):
 
 if __name__ == "__main__":
     ARGS = parse_args()
-    # Before importing torch: OpenBLAS sizes its thread pool when it is loaded, and
-    # torch.set_num_threads does not reach a non-MKL BLAS.
-    os.environ["OPENBLAS_NUM_THREADS"] = str(ARGS.threads)
-    os.environ["OMP_NUM_THREADS"] = str(ARGS.threads)
+    set_thread_environment(ARGS.threads)  # before importing torch
 
 import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
@@ -219,26 +217,6 @@ def measure(fn, warmup, min_time, repetitions):
     return runs, cpu
 
 
-def blas_info():
-    """The BLAS libraries mapped into this process, and OpenBLAS's own report if loaded."""
-    paths = set()
-    with open("/proc/self/maps") as maps:
-        for line in maps:
-            path = line.split()[-1] if "/" in line else ""
-            if re.search(r"(blas|lapack|mkl)", os.path.basename(path)):
-                paths.add(os.path.realpath(path))
-    info = {"mapped": sorted(paths)}
-    for path in sorted(paths):
-        if "openblas" in os.path.basename(path):
-            lib = ctypes.CDLL(path)
-            lib.openblas_get_config.restype = ctypes.c_char_p
-            lib.openblas_get_corename.restype = ctypes.c_char_p
-            info["openblas_config"] = lib.openblas_get_config().decode()
-            info["openblas_core"] = lib.openblas_get_corename().decode()
-            info["openblas_num_threads"] = lib.openblas_get_num_threads()
-    return info
-
-
 def cpu_name():
     with open("/proc/cpuinfo") as f:
         for line in f:
@@ -253,15 +231,13 @@ def main():
     results = {}
     all_cases = cases()  # loads OpenBLAS (the first GEMM) before the report below
     all_cases["bonus/rollout_2400"][0]()
-    blas = blas_info()
+    blas = blas_info(key="mapped", resolve_links=True)
     assert any("openblas" in p for p in blas["mapped"]), f"OpenBLAS is not loaded: {blas}"
     env = {k: os.environ.get(k) for k in ENVIRONMENT}
     header = {"torch": torch.__version__, "threads": torch.get_num_threads(), "cpu": cpu_name(),
               "load_average": os.getloadavg(), "blas": blas, "environment": env}
     print(json.dumps(header, indent=1))
-    for name, (fn, items) in all_cases.items():
-        if ARGS.filter and not re.search(ARGS.filter, name):
-            continue
+    for name, (fn, items) in selected(all_cases.items(), ARGS.filter):
         runs, cpu = measure(fn, ARGS.warmup, ARGS.min_time, ARGS.repetitions)
         median = statistics.median(runs)
         # CPU / wall: about 1 for one thread when nothing else competes for the core.

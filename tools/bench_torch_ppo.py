@@ -33,14 +33,11 @@ core type.
 """
 
 import argparse
-import ctypes
-import json
 import os
-import platform
-import re
-import statistics
 import sys
-import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from torch_bench_common import context, emit, prepare, run_cases, set_thread_environment  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -61,10 +58,7 @@ def parse_args(argv=None):
 
 if __name__ == "__main__":
     ARGS = parse_args()
-    # Before importing torch: OpenBLAS sizes its thread pool when it is loaded, and
-    # torch.set_num_threads does not reach a generic (non-MKL) BLAS.
-    os.environ["OPENBLAS_NUM_THREADS"] = str(ARGS.blas_threads or ARGS.threads)
-    os.environ["OMP_NUM_THREADS"] = str(ARGS.threads)
+    set_thread_environment(ARGS.threads, ARGS.blas_threads)  # before importing torch
 
 import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
@@ -226,91 +220,13 @@ def act_case():
 CASES = [("ppo_update/2400_samples", ppo_update_case), ("act/16_envs", act_case)]
 
 
-def measure(fn, warmup, min_time, repetitions):
-    """Median seconds per call of fn over `repetitions` runs, after a warm-up (wall clock)."""
-    deadline = time.perf_counter() + warmup
-    calls = 0
-    start = time.perf_counter()
-    while True:
-        fn()
-        calls += 1
-        if time.perf_counter() >= deadline and calls >= 2:
-            break
-    per_call = (time.perf_counter() - start) / calls
-    iterations = max(1, int(min_time / per_call))
-    samples = []
-    for _ in range(repetitions):
-        t0 = time.perf_counter_ns()
-        for _ in range(iterations):
-            fn()
-        samples.append((time.perf_counter_ns() - t0) * 1e-9 / iterations)
-    return statistics.median(samples), samples, iterations
-
-
-def blas_info():
-    """The BLAS shared objects mapped into this process, and OpenBLAS's own report."""
-    libs = set()
-    with open("/proc/self/maps") as maps:
-        for line in maps:
-            fields = line.split()
-            path = fields[-1] if len(fields) >= 6 else ""
-            if re.search(r"blas|lapack|mkl", os.path.basename(path)):
-                libs.add(path)
-    info = {"mapped_libraries": sorted(libs)}
-    for path in sorted(libs):
-        if "openblas" in os.path.basename(path):
-            lib = ctypes.CDLL(path)
-            lib.openblas_get_config.restype = ctypes.c_char_p
-            lib.openblas_get_corename.restype = ctypes.c_char_p
-            info["openblas_config"] = lib.openblas_get_config().decode()
-            info["openblas_core"] = lib.openblas_get_corename().decode()
-            info["openblas_num_threads"] = lib.openblas_get_num_threads()
-    return info
-
-
-def context(args):
-    with open("/proc/loadavg") as f:
-        load = f.read().split()[:3]
-    return {
-        "torch_version": torch.__version__,
-        "python": sys.executable + " " + platform.python_version(),
-        "torch_num_threads": torch.get_num_threads(),
-        "requested_threads": args.threads,
-        "environment": {k: os.environ.get(k) for k in
-                        ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "OMP_WAIT_POLICY",
-                         "GOMP_SPINCOUNT")},
-        "repetitions": args.repetitions,
-        "min_time_s": args.min_time,
-        "warmup_s": args.warmup,
-        "load_avg": load,
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "blas": blas_info(),
-    }
-
-
 def main():
-    torch.set_num_threads(ARGS.threads)
-    torch.manual_seed(1)
-    torch.mm(torch.rand(64, 64), torch.rand(64, 64))  # loads the BLAS before blas_info
-    pattern = re.compile(ARGS.filter)
-    results = []
-    for name, make in CASES:
-        if not pattern.search(name):
-            continue
-        fn, items = make()
-        median, samples, iterations = measure(fn, ARGS.warmup, ARGS.min_time, ARGS.repetitions)
-        results.append({"name": name, "median_ms": median * 1e3,
-                        "samples_ms": [s * 1e3 for s in samples], "iterations": iterations,
-                        "items_per_second": items / median})
-        spread = (max(samples) - min(samples)) / median * 100
-        print(f"{name:<28} {median * 1e3:10.3f} ms  (x{iterations}, spread {spread:4.1f}%)",
-              file=sys.stderr)
-    report = {"context": context(ARGS), "benchmarks": results}
-    text = json.dumps(report, indent=2)
-    if ARGS.out:
-        with open(ARGS.out, "w") as f:
-            f.write(text + "\n")
-    print(text)
+    prepare(ARGS.threads)
+    results = run_cases(CASES, ARGS, name_width=28)
+    environment = {k: os.environ.get(k) for k in
+                   ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    emit({"context": context(ARGS, environment=environment, warmup_s=ARGS.warmup),
+          "benchmarks": results}, ARGS.out)
 
 
 if __name__ == "__main__":

@@ -50,15 +50,11 @@ the BLAS library actually mapped into the process, its thread count and core typ
 """
 
 import argparse
-import ctypes
-import json
 import os
-import platform
-import re
-import resource
-import statistics
 import sys
-import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from torch_bench_common import context, emit, prepare, run_cases, set_thread_environment  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -78,10 +74,7 @@ def parse_args(argv=None):
 
 if __name__ == "__main__":
     ARGS = parse_args()
-    # Before importing torch: the BLAS sizes its thread pool when it is loaded, and torch's
-    # set_num_threads does not reach a generic (non-MKL) BLAS.
-    os.environ["OPENBLAS_NUM_THREADS"] = str(ARGS.blas_threads or ARGS.threads)
-    os.environ["OMP_NUM_THREADS"] = str(ARGS.threads)
+    set_thread_environment(ARGS.threads, ARGS.blas_threads)  # before importing torch
 
 import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
@@ -332,121 +325,21 @@ CASES = [(f"update/{g}", (lambda g=g: update_case(g))) for g in GRIDS] + [
 ]
 
 
-def measure(fn, warmup, min_time, repetitions):
-    """Median seconds per call of fn over `repetitions` runs, after a warm-up (wall clock);
-    also the user and system CPU seconds and minor page faults per call over the timed runs."""
-    deadline = time.perf_counter() + warmup
-    calls = 0
-    start = time.perf_counter()
-    while True:
-        fn()
-        calls += 1
-        if time.perf_counter() >= deadline and calls >= 2:
-            break
-    per_call = (time.perf_counter() - start) / calls
-    iterations = max(1, int(min_time / per_call))
-    samples = []
-    r0 = resource.getrusage(resource.RUSAGE_SELF)
-    for _ in range(repetitions):
-        t0 = time.perf_counter_ns()
-        for _ in range(iterations):
-            fn()
-        samples.append((time.perf_counter_ns() - t0) * 1e-9 / iterations)
-    r1 = resource.getrusage(resource.RUSAGE_SELF)
-    n = repetitions * iterations
-    usage = {"user_s": (r1.ru_utime - r0.ru_utime) / n, "sys_s": (r1.ru_stime - r0.ru_stime) / n,
-             "minor_faults": (r1.ru_minflt - r0.ru_minflt) / n}
-    return statistics.median(samples), samples, iterations, usage
-
-
-def blas_info():
-    """The BLAS shared objects mapped into this process, and OpenBLAS's own report."""
-    libs = set()
-    with open("/proc/self/maps") as maps:
-        for line in maps:
-            fields = line.split()
-            path = fields[-1] if len(fields) >= 6 else ""
-            if re.search(r"blas|lapack|mkl", os.path.basename(path)):
-                libs.add(path)
-    info = {"mapped_libraries": sorted(libs)}
-    for path in sorted(libs):
-        if "openblas" in os.path.basename(path):
-            lib = ctypes.CDLL(path)
-            lib.openblas_get_config.restype = ctypes.c_char_p
-            lib.openblas_get_corename.restype = ctypes.c_char_p
-            info["openblas_config"] = lib.openblas_get_config().decode()
-            info["openblas_core"] = lib.openblas_get_corename().decode()
-            info["openblas_num_threads"] = lib.openblas_get_num_threads()
-    return info
-
-
-def prepare(threads):
-    """Thread count, seed, BLAS loaded, glibc's mmap threshold raised (see below)."""
-    torch.set_num_threads(threads)
-    torch.manual_seed(1)
-    torch.mm(torch.rand(64, 64), torch.rand(64, 64))  # loads the BLAS before blas_info
-    # Free one 16 MB block first. glibc serves blocks above its mmap threshold (initially
-    # 128 KiB) with fresh mmap pages and raises the threshold (up to 32 MiB) when such a block
-    # is freed; any real training process has long passed this point. Blocks above 32 MiB
-    # (the grid's activations here) are always fresh mmaps, in training as in this benchmark.
-    del_me = torch.empty(4 << 20)
-    del_me.fill_(0)
-    del del_me
-
-
-def context(args):
-    with open("/proc/loadavg") as f:
-        load = f.read().split()[:3]
-    return {
-        "torch_version": torch.__version__,
-        "python": sys.executable + " " + platform.python_version(),
-        "torch_num_threads": torch.get_num_threads(),
-        "requested_threads": args.threads,
-        "repetitions": args.repetitions,
-        "min_time_s": args.min_time,
-        "load_avg": load,
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+def main():
+    # Frees one 16 MB block first (see prepare): blocks above 32 MiB, the grid's activations
+    # here, are fresh mmaps anyway, in training as in this benchmark.
+    prepare(ARGS.threads, free_large_block=True)
+    worst = check_grids(Model(), random_batch(H, TRAJS))
+    print(f"grid layouts agree: worst relative difference {worst:.1e}", file=sys.stderr)
+    results = run_cases(CASES, ARGS, name_width=40, with_usage=True)
+    extra = {
         "cpu_capability": [line.strip() for line in torch.__config__.show().splitlines()
                            if "CPU capability" in line],
         "environment": {k: v for k, v in sorted(os.environ.items())
                         if k.startswith(("MALLOC_", "GLIBC_TUNABLES", "ATEN_", "OPENBLAS_", "OMP_"))},
-        "blas": blas_info(),
     }
-
-
-def run_cases(cases, args):
-    pattern = re.compile(args.filter)
-    results = []
-    for name, make in cases:
-        if not pattern.search(name):
-            continue
-        fn, items = make()
-        median, samples, iterations, usage = measure(fn, args.warmup, args.min_time,
-                                                     args.repetitions)
-        results.append({"name": name, "median_ms": median * 1e3,
-                        "samples_ms": [s * 1e3 for s in samples], "iterations": iterations,
-                        "items_per_second": items / median,
-                        "per_call": {"user_ms": usage["user_s"] * 1e3,
-                                     "sys_ms": usage["sys_s"] * 1e3,
-                                     "minor_faults": usage["minor_faults"]}})
-        spread = (max(samples) - min(samples)) / median * 100
-        print(f"{name:<40} {median * 1e3:10.3f} ms  (x{iterations}, spread {spread:4.1f}%; "
-              f"per call user {usage['user_s'] * 1e3:.3f} ms, sys {usage['sys_s'] * 1e3:.3f} ms, "
-              f"{usage['minor_faults']:.0f} page faults)", file=sys.stderr)
-    return results
-
-
-def main():
-    prepare(ARGS.threads)
-    worst = check_grids(Model(), random_batch(H, TRAJS))
-    print(f"grid layouts agree: worst relative difference {worst:.1e}", file=sys.stderr)
-    results = run_cases(CASES, ARGS)
-    report = {"context": context(ARGS), "grid_check_worst": worst, "benchmarks": results}
-    text = json.dumps(report, indent=2)
-    if ARGS.out:
-        with open(ARGS.out, "w") as f:
-            f.write(text + "\n")
-    print(text)
+    emit({"context": context(ARGS, **extra), "grid_check_worst": worst, "benchmarks": results},
+         ARGS.out)
 
 
 if __name__ == "__main__":

@@ -24,84 +24,18 @@ to build or run the tests. It needs PyTorch (Debian's, for /usr/bin/python3):
   /usr/bin/python3 tools/make_fixtures.py
 """
 
-import json
-import math
-import struct
-from pathlib import Path
+import os
+import sys
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fixture_common import deterministic_torch, write_fixture  # noqa: E402
+
 LAYOUT = ("torch layout: a batch is (B, F), a sequence (T, B, F); "
           "weights are (out, in); written by tools/make_fixtures.py")
-
-
-# ---- JSON output -------------------------------------------------------------------------
-
-def to_f32(x):
-    """x rounded to float32 as C++'s static_cast<float>(double) does."""
-    return struct.unpack("f", struct.pack("f", x))[0]
-
-
-def number(x):
-    """The shortest decimal that parses (as a double, then cast to float) back to float32 x.
-
-    Doubles that are not float32 values (hyper-parameters such as lr) are written exactly.
-    """
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        raise TypeError(f"not a number: {x!r}")
-    if isinstance(x, int):
-        return str(x)
-    assert math.isfinite(x), f"{x!r} is not finite"
-    if to_f32(x) != x:
-        return repr(x)
-    for digits in range(6, 10):
-        s = "%.*g" % (digits, x)
-        if to_f32(float(s)) == x:
-            return s
-    return repr(x)  # exact as a double, so exact as a float
-
-
-def plain(value):
-    """Tensors to nested lists; dicts and lists recursively."""
-    if isinstance(value, torch.Tensor):
-        assert value.dtype in (torch.float32, torch.int64), value.dtype
-        return value.detach().tolist()
-    if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
-    return value
-
-
-def dump(value, indent=0):
-    """Compact but readable JSON: one line per innermost list, one line per dict key."""
-    pad = "  " * indent
-    if isinstance(value, dict):
-        items = [f"{pad}  {json.dumps(k)}: {dump(v, indent + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
-    if isinstance(value, list):
-        if all(not isinstance(v, (list, dict)) for v in value):
-            return "[" + ", ".join(dump(v) for v in value) + "]"
-        inner = ",\n".join(pad + "  " + dump(v, indent + 1) for v in value)
-        return "[\n" + inner + "\n" + pad + "]"
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    return number(value)
-
-
-def write(name, fixture):
-    text = dump(plain({"layout": LAYOUT, **fixture})) + "\n"
-    json.loads(text)  # must be valid JSON
-    path = DATA_DIR / name
-    path.write_text(text)
-    print(f"wrote {path.relative_to(DATA_DIR.parent.parent)} ({len(text)} bytes)")
 
 
 # ---- fixtures ----------------------------------------------------------------------------
@@ -293,16 +227,11 @@ def distributions():
 
 
 def main():
-    torch.set_default_dtype(torch.float32)
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(1)  # fixed reduction order
-    DATA_DIR.mkdir(parents=True, exist_ok=True)
-    write("linear.json", linear())
-    write("mlp.json", mlp())
-    write("gru.json", gru())
-    write("adam.json", adam())
-    write("losses.json", losses())
-    write("distributions.json", distributions())
+    deterministic_torch()
+    for name, make in (("linear.json", linear), ("mlp.json", mlp), ("gru.json", gru),
+                       ("adam.json", adam), ("losses.json", losses),
+                       ("distributions.json", distributions)):
+        write_fixture(name, LAYOUT, make())
 
 
 if __name__ == "__main__":

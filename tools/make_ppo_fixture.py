@@ -43,25 +43,22 @@ test's tolerance).
 
 Tensors are in torch's layout: weights (out, in), biases (out), a batch (B, F); the C++ test
 transposes to hyperx's features x batch. Values are float32, written as exact float32 text
-(make_fixtures.number). Needs PyTorch (Debian's, for /usr/bin/python3):
+(fixture_common.number). Needs PyTorch (Debian's, for /usr/bin/python3):
 
   /usr/bin/python3 tools/make_ppo_fixture.py
 """
 
-import copy
-import json
 import math
+import os
 import sys
-from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_fixtures import dump, number, plain  # noqa: E402  (the fixtures' exact float32 text)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fixture_common import deterministic_torch, first_seed, scaled_error, write_fixture  # noqa: E402
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 FILE = "ppo_update.json"
 LAYOUT = ("torch layout: weights are (out, in), biases (out), batches (B, F); "
           "written by tools/make_ppo_fixture.py")
@@ -227,10 +224,6 @@ def run(model, inputs, actions, batch, p):
             "input_grads": {k: v.grad.detach().clone() for k, v in inputs.items()}}
 
 
-def scaled_error(a, b):
-    return ((a.double() - b.double()).abs() / b.double().abs().clamp(min=1.0)).max().item()
-
-
 def flat(result):
     """(name, tensor) of every stored result."""
     out = [(k, result[k]) for k in ("values", "log_probs", "entropy", "grad_norm")]
@@ -372,23 +365,12 @@ def make_case(name, discrete, seed):
 
 
 def main():
-    torch.set_default_dtype(torch.float32)
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(1)
-    cases = []
-    for i, (name, discrete) in enumerate((("gaussian_squashed", False), ("categorical", True))):
-        for seed in range(100 * (i + 1), 100 * (i + 1) + 50):
-            case = make_case(name, discrete, seed)
-            if case is not None:
-                cases.append(case)
-                break
-        else:
-            raise RuntimeError(f"{name}: no seed covers every branch with the margin")
-    text = dump(plain({"layout": LAYOUT, "cases": cases})) + "\n"
-    json.loads(text)
-    path = DATA_DIR / FILE
-    path.write_text(text)
-    print(f"wrote {path.relative_to(DATA_DIR.parent.parent)} ({len(text)} bytes)")
+    deterministic_torch()
+    cases = [first_seed(lambda seed: make_case(name, discrete, seed), i,
+                        f"{name}: no seed covers every branch with the margin")
+             for i, (name, discrete) in enumerate((("gaussian_squashed", False),
+                                                   ("categorical", True)))]
+    write_fixture(FILE, LAYOUT, {"cases": cases})
 
 
 if __name__ == "__main__":

@@ -41,25 +41,23 @@ where float32 torch is well inside the test's tolerance.
 
 Tensors are in torch's layout: weights (out, in), biases (out), batches (B, F), e_j as
 (B, pairs); the C++ test transposes batches to hyperx's features x batch. Values are float32,
-written as exact float32 text (make_fixtures.number). Needs PyTorch (Debian's, for
+written as exact float32 text (fixture_common.number). Needs PyTorch (Debian's, for
 /usr/bin/python3):
 
   /usr/bin/python3 tools/make_rnd_fixture.py
 """
 
 import copy
-import json
+import os
 import sys
-from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_fixtures import dump, number, plain  # noqa: E402  (the fixtures' exact float32 text)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fixture_common import deterministic_torch, scaled_error, write_fixture  # noqa: E402
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 FILE = "rnd.json"
 LAYOUT = ("torch layout: weights are (out, in), biases (out), batches (B, F), errors "
           "(B, pairs); written by tools/make_rnd_fixture.py")
@@ -223,10 +221,6 @@ def run(prior, predictor, c, data, var64):
             "after": after, "errors_after": errors(cast["bonus_x"])}, margin
 
 
-def scaled_error(a, b):
-    return ((a.double() - b.double()).abs() / b.double().abs().clamp(min=1.0)).max().item()
-
-
 def flat(result):
     out = [("errors", result["errors"]), ("bonus", result["bonus"]), ("loss", result["loss"]),
            ("errors_after", result["errors_after"])]
@@ -307,16 +301,9 @@ def make_case(name, norm_inputs, seed):
 
 
 def main():
-    torch.set_default_dtype(torch.float32)
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(1)  # fixed reduction order
+    deterministic_torch()
     cases = [make_case("plain", False, 21), make_case("norm_inputs", True, 23)]
-    text = dump(plain({"layout": LAYOUT, "cases": cases})) + "\n"
-    json.loads(text)  # must be valid JSON
-    DATA_DIR.mkdir(parents=True, exist_ok=True)
-    path = DATA_DIR / FILE
-    path.write_text(text)
-    print(f"wrote {path.relative_to(DATA_DIR.parent.parent)} ({len(text)} bytes)")
+    write_fixture(FILE, LAYOUT, {"cases": cases})
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ Cases:
 Every parameter is stored under its hyperx arena name ("encoder.gru.weight_ih",
 "reward_decoder.mlp.rest.fc0.weight", ...), with the gradient of `total` with respect to it.
 Tensors are in torch's layout: weights (out, in), sequences (T, B, F), eps (T + 1, B, latent).
-Values are computed in float32 and written as exact float32 values (make_fixtures.number);
+Values are computed in float32 and written as exact float32 values (fixture_common.number);
 the script also recomputes everything in float64 and asserts that float32 torch is within
 1e-6 (scaled as the test's tolerance) of it, and that no ReLU pre-activation lies within 1e-4
 of its kink, so that the test's 1e-5 tolerance is not at the mercy of rounding.
@@ -52,18 +52,16 @@ Needs PyTorch (Debian's, for /usr/bin/python3):
 """
 
 import copy
-import json
+import os
 import sys
-from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_fixtures import dump, number, plain  # noqa: E402  (the fixtures' exact float32 text)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fixture_common import deterministic_torch, first_seed, scaled_error, write_fixture  # noqa: E402
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 FILE = "vae_elbo.json"
 LAYOUT = ("torch layout: weights are (out, in), sequences (T, B, F), eps (T + 1, B, latent), "
           "tasks (B, task_dim); written by tools/make_vae_fixture.py")
@@ -315,10 +313,6 @@ def evaluate(model, d, masked):
     return {k: v.detach() for k, v in losses.items()}, grads, relu.closest
 
 
-def scaled_error(a, b):
-    return ((a.double() - b.double()).abs() / b.double().abs().clamp(min=1.0)).max().item()
-
-
 # ---- the cases -----------------------------------------------------------------------------
 
 BASE = {
@@ -425,23 +419,11 @@ def make_case(name, lengths, reward_scale, overrides, seed):
 
 
 def main():
-    torch.set_default_dtype(torch.float32)
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(1)
-    cases = []
-    for i, (name, lengths, scale, overrides) in enumerate(CASES):
-        for seed in range(100 * (i + 1), 100 * (i + 1) + 50):
-            case = make_case(name, lengths, scale, overrides, seed)
-            if case is not None:
-                cases.append(case)
-                break
-        else:
-            raise RuntimeError(f"{name}: no seed keeps the ReLU pre-activations off the kink")
-    text = dump(plain({"layout": LAYOUT, "cases": cases})) + "\n"
-    json.loads(text)
-    path = DATA_DIR / FILE
-    path.write_text(text)
-    print(f"wrote {path.relative_to(DATA_DIR.parent.parent)} ({len(text)} bytes)")
+    deterministic_torch()
+    cases = [first_seed(lambda seed: make_case(name, lengths, scale, overrides, seed), i,
+                        f"{name}: no seed keeps the ReLU pre-activations off the kink")
+             for i, (name, lengths, scale, overrides) in enumerate(CASES)]
+    write_fixture(FILE, LAYOUT, {"cases": cases})
 
 
 if __name__ == "__main__":
