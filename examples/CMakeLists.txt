@@ -1,3 +1,29 @@
-# Example programs. Each links only the header-only library.
+# Example programs. hyperx-rollout-pictures links only the header-only library.
 add_executable(hyperx-rollout-pictures rollout_pictures.cpp)
 target_link_libraries(hyperx-rollout-pictures PRIVATE hyperx::hyperx hyperx_project_options)
+
+# hyperx-train and hyperx-eval: the command-line trainer and evaluator. The agent templates
+# compile slowly, so each environment's five methods get their own translation unit, built once
+# into hyperx_trainers and linked by both programs.
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+add_library(hyperx_trainers STATIC
+  train_treasure_mountain.cpp
+  train_gridworld.cpp
+  train_point_robot.cpp
+  run_files.cpp)
+target_include_directories(hyperx_trainers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hyperx_trainers
+  PUBLIC hyperx::hyperx
+  PRIVATE hyperx_project_options nlohmann_json::nlohmann_json)
+
+add_executable(hyperx-train train_main.cpp)
+target_link_libraries(hyperx-train PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
+add_executable(hyperx-eval eval_main.cpp)
+target_link_libraries(hyperx-eval PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
+
+# Their tests live in tests/cli/ but are registered here, where the targets exist (the
+# top-level CMakeLists.txt configures tests/ before examples/).
+if(HYPERX_BUILD_TESTS)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/cli ${PROJECT_BINARY_DIR}/tests/cli)
+endif()

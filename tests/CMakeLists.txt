@@ -74,3 +74,6 @@ add_test(NAME install_and_consume
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
 set_tests_properties(install_and_consume PROPERTIES LABELS "install" TIMEOUT 600)
+
+# cli/: hyperx-train and hyperx-eval end to end (kill and resume, bad input, --list). They are
+# registered by examples/CMakeLists.txt, which defines the programs and is configured after this.

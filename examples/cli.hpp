@@ -1,0 +1,103 @@
+// What hyperx-train and hyperx-eval share: the environments and methods by name, the options
+// of one run, the run directory's config.json, and the per-environment drivers (trainer.hpp,
+// instantiated in train_<env>.cpp). This header stays light: no agent templates.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <hyperx/train/config.hpp>
+#include <hyperx/train/fields.hpp>
+#include <hyperx/train/presets.hpp>
+
+namespace hyperx::cli {
+
+/// A name the command line takes, and what it means.
+struct Choice {
+  std::string name, description;
+};
+
+/// The --method values: the agent compositions of hyperx/agent.hpp.
+inline const std::vector<Choice>& methods() {
+  static const std::vector<Choice> m{
+      {"hyperx", "HyperX: VariBAD + hyper-state novelty + VAE-error bonuses (HyperXAgent)"},
+      {"varibad", "VariBAD without an exploration bonus (VariBadAgent)"},
+      {"hyperx_hyper_only", "ablation: the hyper-state novelty bonus only (HyperStateOnlyAgent)"},
+      {"hyperx_error_only", "ablation: the VAE-error bonus only (ErrorOnlyAgent)"},
+      {"varibad_state_novelty",
+       "VariBAD + a novelty bonus on the state only (VariBadStateNoveltyAgent)"},
+  };
+  return m;
+}
+
+/// Throws hyperx::Error unless `name` is a method.
+inline void check_method(const std::string& name) {
+  std::string names;
+  for (const Choice& m : methods()) {
+    if (m.name == name) return;
+    names += (names.empty() ? "" : ", ") + m.name;
+  }
+  throw Error("unknown method '" + name + "'; expected one of: " + names);
+}
+
+/// Everything one run of a driver needs.
+struct Options {
+  enum class Mode { train, evaluate };
+  Mode mode = Mode::train;
+  std::string env, method;
+  std::uint64_t seed = 1;
+  unsigned threads = 1;
+  std::filesystem::path dir;  ///< the run directory
+  train::AgentConfig config;  ///< the flat configuration (a preset plus overrides)
+  bool resume = false;        ///< train: continue from dir/checkpoint
+  std::string command;        ///< the command line, recorded in config.json
+
+  // hyperx-eval
+  Index eval_tasks = 100;
+  std::uint64_t eval_seed = 1;
+  bool render = false;
+};
+
+/// What config.json records of a run (enough to rebuild its agent).
+struct RunInfo {
+  std::string env, method;
+  std::uint64_t seed = 1;
+  unsigned threads = 1;
+  train::AgentConfig config;
+};
+
+/// Applies the flat keys of a JSON object (numbers, bools, arrays, null, strings) with
+/// train::set_field. "env_name" must match the preset when present. If the object is a run's
+/// config.json (it has a "config" object), that object's keys are used. Throws hyperx::Error
+/// naming the file and key.
+void apply_json_config(train::AgentConfig& c, const std::filesystem::path& file);
+
+/// Reads `dir`/config.json; throws hyperx::Error when it is missing, malformed or incomplete.
+RunInfo read_run(const std::filesystem::path& dir);
+
+/// Writes `dir`/config.json for a new run (the machine, the time, the configuration
+/// `config_json`, which is train::to_json of the agent's configuration).
+void write_run(const Options& o, const std::string& config_json);
+
+/// Adds the current time to config.json's "resumed" list.
+void note_resumed(const std::filesystem::path& dir);
+
+/// The per-environment drivers: train or evaluate `o.method` on that environment. They return
+/// the process's exit status and throw hyperx::Error for bad input.
+int run_treasure_mountain(const Options& o);
+int run_gridworld(const Options& o);
+int run_point_robot(const Options& o);
+
+/// Dispatches on o.env.
+inline int run(const Options& o) {
+  check_method(o.method);
+  if (o.env == "treasure_mountain") return run_treasure_mountain(o);
+  if (o.env == "gridworld") return run_gridworld(o);
+  if (o.env == "point_robot") return run_point_robot(o);
+  (void)presets::by_name(o.env);  // throws, listing the names
+  throw Error("no driver for environment '" + o.env + "'");
+}
+
+}  // namespace hyperx::cli

@@ -1,0 +1,66 @@
+// hyperx-eval: evaluates the last checkpoint of a hyperx-train run on fresh tasks.
+//
+//   hyperx-eval --run runs/tm --tasks 100 [--seed S] [--render] [--threads N]
+#include <cstdio>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "cli.hpp"
+
+int main(int argc, char** argv) {
+  using namespace hyperx;
+  CLI::App app{
+      "Evaluates the checkpoint of a hyperx-train run (rebuilt from its config.json) on fresh\n"
+      "tasks: one meta-episode per task, deterministic actions, the belief updated online.\n"
+      "Prints the return of each MDP episode (mean and 95% confidence interval), the success\n"
+      "rate where the environment defines one, and the return of the whole meta-episode.",
+      "hyperx-eval"};
+  std::string run;
+  long long tasks = 100;
+  std::uint64_t seed = 1;
+  unsigned threads = 0;
+  bool render = false;
+  app.add_option("--run", run, "run directory written by hyperx-train")
+      ->type_name("DIR")
+      ->required();
+  app.add_option("--tasks", tasks, "number of fresh tasks (meta-episodes; default: 100)")
+      ->type_name("N");
+  app.add_option("--seed", seed, "seed of the tasks (default: 1)")->type_name("S");
+  app.add_flag("--render", render,
+               "draw the first 8 tasks' meta-episodes into DIR/eval/task<j>.svg");
+  app.add_option("--threads", threads,
+                 "threads stepping the environments (default: the run's; results do not "
+                 "depend on it)")
+      ->type_name("N");
+  app.footer(
+      "Example:\n"
+      "  hyperx-eval --run runs/tm --tasks 100 --render\n"
+      "Exit status: 0 done, 2 invalid arguments or an unreadable run directory.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    detail::require(tasks > 0, "--tasks: expected a positive number, got ", tasks);
+    const cli::RunInfo info = cli::read_run(run);
+    cli::Options o;
+    o.mode = cli::Options::Mode::evaluate;
+    o.env = info.env;
+    o.method = info.method;
+    o.seed = info.seed;
+    o.threads = app.get_option("--threads")->count() > 0 ? threads : info.threads;
+    detail::require(o.threads > 0, "--threads: expected a positive number of threads, got 0");
+    o.config = info.config;
+    o.dir = run;
+    o.eval_tasks = Index(tasks);
+    o.eval_seed = seed;
+    o.render = render;
+    return cli::run(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hyperx-eval: %s\n", e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,157 @@
+// config.json of a run directory: written when a run starts, read to resume or evaluate it.
+#include <chrono>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include <hyperx/version.hpp>
+
+#include "cli.hpp"
+
+namespace hyperx::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;  // keys in the order written
+
+std::string utc_now() {
+  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string compiler() {
+#if defined(__clang__)
+  return std::string("clang ") + __clang_version__;
+#elif defined(__GNUC__)
+  return std::string("GCC ") + __VERSION__;
+#else
+  return "unknown";
+#endif
+}
+
+/// The CPU's model name from /proc/cpuinfo, or "" where that is not readable.
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      const auto colon = line.find(':');
+      if (colon != std::string::npos) return train::field_text::trim(line.substr(colon + 1));
+    }
+  return "";
+}
+
+json parse_file(const fs::path& file) {
+  std::ifstream in(file);
+  detail::require(bool(in), "cannot read '", file.string(), "'");
+  try {
+    return json::parse(in);
+  } catch (const json::exception& e) {
+    throw Error("'" + file.string() + "' is not valid JSON: " + e.what());
+  }
+}
+
+/// A JSON value as the text train::set_field parses.
+std::string as_text(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+
+void apply_object(train::AgentConfig& c, const json& object, const fs::path& file) {
+  detail::require(object.is_object(), "'", file.string(),
+                  "': expected a JSON object of configuration keys");
+  for (const auto& [key, value] : object.items()) {
+    if (key == "env_name") {
+      detail::require(value.is_string() && value.get<std::string>() == c.env_name, "'",
+                      file.string(), "': env_name ", value.dump(), " does not match the preset '",
+                      c.env_name, "'");
+      continue;
+    }
+    try {
+      train::set_field(c, key, as_text(value));
+    } catch (const Error& e) {
+      throw Error("'" + file.string() + "': " + e.what());
+    }
+  }
+}
+
+void write_json(const fs::path& file, const json& j) {
+  const fs::path tmp = fs::path(file) += ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    detail::require(bool(out), "cannot write '", tmp.string(), "'");
+    out << j.dump(2) << '\n';
+    out.flush();
+    detail::require(bool(out), "writing '", tmp.string(), "' failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  detail::require(!ec, "cannot rename '", tmp.string(), "' to '", file.string(),
+                  "': ", ec.message());
+}
+
+}  // namespace
+
+void apply_json_config(train::AgentConfig& c, const fs::path& file) {
+  const json j = parse_file(file);
+  if (j.is_object() && j.contains("config") && j["config"].is_object())
+    apply_object(c, j["config"], file);
+  else
+    apply_object(c, j, file);
+}
+
+RunInfo read_run(const fs::path& dir) {
+  const fs::path file = dir / "config.json";
+  detail::require(fs::is_directory(dir), "'", dir.string(), "' is not a directory");
+  detail::require(fs::exists(file), "'", dir.string(),
+                  "' is not a hyperx-train run: it has no config.json");
+  const json j = parse_file(file);
+  const auto need = [&](const char* key) -> const json& {
+    detail::require(j.is_object() && j.contains(key), "'", file.string(), "': no \"", key,
+                    "\" entry");
+    return j[key];
+  };
+  RunInfo r;
+  try {
+    r.env = need("env").get<std::string>();
+    r.method = need("method").get<std::string>();
+    r.seed = need("seed").get<std::uint64_t>();
+    if (j.contains("threads")) r.threads = j["threads"].get<unsigned>();
+  } catch (const json::exception& e) {
+    throw Error("'" + file.string() + "': " + e.what());
+  }
+  r.config = presets::by_name(r.env);
+  check_method(r.method);
+  apply_object(r.config, need("config"), file);
+  return r;
+}
+
+void write_run(const Options& o, const std::string& config_json) {
+  json j;
+  j["env"] = o.env;
+  j["method"] = o.method;
+  j["seed"] = o.seed;
+  j["threads"] = o.threads;
+  j["library_version"] = hyperx::version_string;
+  j["compiler"] = compiler();
+  j["cpu"] = cpu_model();
+  j["cores"] = std::thread::hardware_concurrency();
+  j["started"] = utc_now();
+  j["command"] = o.command;
+  j["config"] = json::parse(config_json);
+  fs::create_directories(o.dir);
+  write_json(o.dir / "config.json", j);
+}
+
+void note_resumed(const fs::path& dir) {
+  json j = parse_file(dir / "config.json");
+  if (!j.contains("resumed") || !j["resumed"].is_array()) j["resumed"] = json::array();
+  j["resumed"].push_back(utc_now());
+  write_json(dir / "config.json", j);
+}
+
+}  // namespace hyperx::cli

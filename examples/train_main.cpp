@@ -1,0 +1,182 @@
+// hyperx-train: meta-trains HyperX, VariBAD or an ablation on one of the paper's environments,
+// writing metrics, checkpoints and pictures into a run directory; resumes an interrupted run
+// exactly where its last checkpoint left off.
+//
+//   hyperx-train --env treasure_mountain --method hyperx --frames 2e6 --seed 1 --out runs/tm
+//   hyperx-train --resume runs/tm
+//   hyperx-train --list
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "cli.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace hyperx;
+
+/// --list: the presets, the methods, and every configuration field with its value in each
+/// preset and its documentation.
+void list() {
+  const auto& presets = presets::all();
+  std::printf("Environments (--env), each with its preset configuration:\n");
+  for (const auto& p : presets) std::printf("  %-22s %s\n", p.name.c_str(), p.description.c_str());
+  std::printf("\nMethods (--method):\n");
+  for (const auto& m : cli::methods())
+    std::printf("  %-22s %s\n", m.name.c_str(), m.description.c_str());
+  std::printf(
+      "\nConfiguration fields (--set key=value, --config FILE) with their defaults per preset:\n");
+  std::vector<std::vector<train::FieldInfo>> fields;
+  for (const auto& p : presets) fields.push_back(train::describe(p.make()));
+  for (std::size_t i = 0; i < fields.front().size(); ++i) {
+    const train::FieldInfo& f = fields.front()[i];
+    std::printf("  %-36s %s\n", f.name.c_str(), f.doc.c_str());
+    bool same = true;
+    for (const auto& fs : fields) same = same && fs[i].value == f.value;
+    if (same) {
+      std::printf("  %-36s   all: %s\n", "", f.value.c_str());
+    } else {
+      std::string line;
+      for (std::size_t p = 0; p < presets.size(); ++p)
+        line += (p ? " | " : "") + presets[p].name + " " + fields[p][i].value;
+      std::printf("  %-36s   %s\n", "", line.c_str());
+    }
+  }
+}
+
+/// Files a run writes into its directory (what --overwrite removes; nothing else is touched).
+void remove_run_files(const fs::path& dir) {
+  for (const char* name : {"config.json", "metrics.csv", "iterations.jsonl", "learning_curve.png",
+                           "checkpoint", "rollouts", "eval"})
+    fs::remove_all(dir / name);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Meta-trains an agent on one of the HyperX paper's environments. The run directory gets\n"
+      "config.json (the machine and the whole configuration), metrics.csv (one row per\n"
+      "evaluation), iterations.jsonl (one object per iteration), checkpoint/agent.bin (every\n"
+      "save_interval iterations and at the end), learning_curve.png (after every evaluation) and\n"
+      "rollouts/task<j>.svg (the current policy on 4 fixed tasks, at every checkpoint).\n"
+      "Ctrl-C stops after the current iteration and saves a checkpoint; --resume continues it\n"
+      "bit-exactly.",
+      "hyperx-train"};
+  std::string env = "treasure_mountain", method = "hyperx", frames, config_file, out, resume;
+  std::vector<std::string> sets;
+  std::uint64_t seed = 1;
+  unsigned threads = 1;
+  bool do_list = false, overwrite = false;
+  app.add_option("--env", env,
+                 "environment and its preset: treasure_mountain, gridworld or point_robot "
+                 "(default: treasure_mountain)")
+      ->type_name("NAME");
+  app.add_option("--method", method,
+                 "hyperx, varibad, hyperx_hyper_only, hyperx_error_only or "
+                 "varibad_state_novelty (default: hyperx)")
+      ->type_name("NAME");
+  app.add_option("--frames", frames,
+                 "frames of meta-training, e.g. 2e6 (the preset's num_frames otherwise); also "
+                 "the horizon over which the bonuses and the learning rate anneal")
+      ->type_name("N");
+  app.add_option("--seed", seed, "seed of the run (default: 1)")->type_name("N");
+  app.add_option("--set", sets,
+                 "override configuration fields: --set latent_dim=5 policy_layers=[64,64]; "
+                 "repeatable, applied after --config (see --list for every field)")
+      ->type_name("KEY=VALUE");
+  app.add_option("--config", config_file,
+                 "JSON object of configuration fields ({\"latent_dim\": 5, ...}; a run's "
+                 "config.json works too), applied before --set")
+      ->type_name("FILE");
+  app.add_option("--threads", threads,
+                 "threads stepping the environments (results do not depend on it; default: 1)")
+      ->type_name("N");
+  app.add_option("--out", out, "run directory (default: runs/<env>_<method>_s<seed>)")
+      ->type_name("DIR");
+  app.add_flag("--overwrite", overwrite,
+               "start a new run in --out even if it holds one (its run files are replaced)");
+  app.add_option("--resume", resume,
+                 "continue the run in DIR from its checkpoint with its own configuration "
+                 "(not combinable with --env, --method, --frames, --seed, --set, --config, --out)")
+      ->type_name("DIR");
+  app.add_flag("--list", do_list,
+               "print the environments, the methods and every configuration field with its "
+               "default per preset, then exit");
+  app.footer(
+      "Examples:\n"
+      "  hyperx-train --env treasure_mountain --method hyperx --frames 2e6 --seed 1 --out runs/tm\n"
+      "  hyperx-train --env point_robot --method varibad --set latent_dim=10 eval_interval=10\n"
+      "  hyperx-train --resume runs/tm          # after a crash or Ctrl-C\n"
+      "  hyperx-eval --run runs/tm --tasks 100  # evaluate the last checkpoint\n"
+      "Exit status: 0 done, 2 invalid arguments or configuration, 130/143 stopped by a signal.");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+
+  try {
+    if (do_list) {
+      list();
+      return 0;
+    }
+    cli::Options o;
+    o.mode = cli::Options::Mode::train;
+    for (int i = 0; i < argc; ++i) o.command += (i ? " " : "") + std::string(argv[i]);
+    detail::require(threads > 0, "--threads: expected a positive number of threads, got 0");
+    o.threads = threads;
+    if (!resume.empty()) {
+      std::string conflicts;
+      for (const char* name :
+           {"--env", "--method", "--frames", "--seed", "--set", "--config", "--out", "--overwrite"})
+        if (app.get_option(name)->count() > 0) conflicts += std::string(" ") + name;
+      detail::require(conflicts.empty(), "--resume continues a run with the configuration in ",
+                      (fs::path(resume) / "config.json").string(), "; it cannot be combined with",
+                      conflicts);
+      const cli::RunInfo run = cli::read_run(resume);
+      detail::require(fs::exists(fs::path(resume) / "checkpoint" / "agent.bin"), "'", resume,
+                      "' has no checkpoint yet (checkpoint/agent.bin): nothing to resume");
+      o.env = run.env;
+      o.method = run.method;
+      o.seed = run.seed;
+      if (app.get_option("--threads")->count() == 0) o.threads = run.threads;
+      o.config = run.config;
+      o.dir = resume;
+      o.resume = true;
+    } else {
+      o.env = env;
+      o.method = method;
+      o.seed = seed;
+      o.config = presets::by_name(env);
+      cli::check_method(method);
+      if (!config_file.empty()) cli::apply_json_config(o.config, config_file);
+      for (const std::string& kv : sets) train::set_field(o.config, kv);
+      if (!frames.empty()) train::set_field(o.config, "num_frames", frames);
+      o.config.validate();
+      o.dir = out.empty() ? fs::path("runs") / (env + "_" + method + "_s" + std::to_string(seed))
+                          : fs::path(out);
+      if (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint")) {
+        detail::require(overwrite, "'", o.dir.string(),
+                        "' already holds a run; continue it with --resume ", o.dir.string(),
+                        ", or pass --overwrite to start again");
+        remove_run_files(o.dir);
+      }
+    }
+    return cli::run(o);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "hyperx-train: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hyperx-train: error: %s\n", e.what());
+    return 1;
+  }
+}

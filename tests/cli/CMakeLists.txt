@@ -1,0 +1,20 @@
+# hyperx-train and hyperx-eval end to end: kill and resume, bad input, --list. Added by
+# examples/CMakeLists.txt, which defines the programs (tests/ is configured before examples/).
+find_program(HYPERX_BASH bash)
+if(NOT HYPERX_BASH)
+  message(STATUS "bash not found: the hyperx-train/hyperx-eval tests are skipped")
+  return()
+endif()
+
+# cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> <case>
+function(hyperx_cli_test name case)
+  add_test(NAME ${name}
+    COMMAND ${HYPERX_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh
+      $<TARGET_FILE:hyperx-train> $<TARGET_FILE:hyperx-eval>
+      ${CMAKE_CURRENT_BINARY_DIR}/${name} ${case})
+  set_tests_properties(${name} PROPERTIES LABELS "cli" TIMEOUT 60)
+endfunction()
+
+hyperx_cli_test(cli_train_kill_resume kill_resume)
+hyperx_cli_test(cli_bad_input bad_input)
+hyperx_cli_test(cli_list list)

@@ -1,0 +1,215 @@
+#!/usr/bin/env bash
+# Tests of the hyperx-train and hyperx-eval programs (registered with CTest by
+# examples/CMakeLists.txt).
+#
+#   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> kill_resume|bad_input|list
+set -euo pipefail
+
+TRAIN=$1
+EVAL=$2
+WORK=$3
+CASE=$4
+
+fail() {
+  echo "FAIL: $*" >&2
+  exit 1
+}
+
+# A Treasure Mountain run of a few seconds: the preset's structure at test sizes, 40
+# iterations of 200 frames, an evaluation every 2 and a checkpoint every 4.
+TINY=(num_processes=4 policy_num_steps=50 eval_interval=2 save_interval=4 eval_tasks=3
+  policy_layers=[16] latent_dim=3 encoder_gru_hidden_size=16 reward_decoder_layers=[16]
+  state_decoder_layers=[16] layers_rpf_prior=[16] layers_rpf_predictor=[16] rpf_output_dim=8
+  rpf_batch_size=16 vae_batch_num_trajs=4 size_vae_buffer=20 ppo_num_minibatch=2
+  precollect_len=0)
+FRAMES=8000
+
+# The same configuration as a JSON file for --config (numbers, arrays, a string, a null).
+write_tiny_json() {
+  cat >"$1" <<'EOF'
+{"num_processes": 4, "policy_num_steps": 50, "eval_interval": 2, "save_interval": 4,
+ "eval_tasks": 3, "policy_layers": [16], "latent_dim": 3, "encoder_gru_hidden_size": 16,
+ "reward_decoder_layers": [16], "state_decoder_layers": [16], "layers_rpf_prior": [16],
+ "layers_rpf_predictor": [16], "rpf_output_dim": 8, "rpf_batch_size": 16,
+ "vae_batch_num_trajs": 4, "size_vae_buffer": 20, "ppo_num_minibatch": 2, "precollect_len": 0,
+ "task_pred_type": "task_id", "tbptt_stepsize": null, "decode_state": true}
+EOF
+}
+
+# metrics.csv without its wall-time column (the 3rd), the one that depends on the machine.
+without_wall_time() { cut -d, -f3 --complement "$1"; }
+
+# Data rows of a metrics.csv (0 if it does not exist yet).
+rows() { if [[ -f $1 ]]; then echo $(($(wc -l <"$1") - 1)); else echo 0; fi; }
+
+# expect_error <status> <regex> <command...>: the command exits with <status> and prints a
+# line matching <regex>.
+expect_error() {
+  local want=$1 regex=$2
+  shift 2
+  local out status=0
+  out=$("$@" 2>&1) || status=$?
+  [[ $status == "$want" ]] || fail "'$*' exited with $status, expected $want; it printed: $out"
+  grep -Eq -- "$regex" <<<"$out" || fail "'$*' printed '$out', expected it to match '$regex'"
+  echo "ok: '$*' -> $status: $out"
+}
+
+case $CASE in
+kill_resume)
+  A=$WORK/A
+  B=$WORK/B
+  rm -rf "$A" "$B"
+  mkdir -p "$WORK"
+  write_tiny_json "$WORK/tiny.json"
+
+  # A: uninterrupted, configured from the JSON file.
+  "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
+    --config "$WORK/tiny.json" --out "$A" >"$WORK/A.log"
+  grep -q "^done: $FRAMES frames" "$WORK/A.log" || fail "run A did not finish: $(cat "$WORK/A.log")"
+
+  # B: the same run configured with --set, SIGKILLed once it has a checkpoint and a metrics row
+  # past it, then resumed.
+  "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
+    --set "${TINY[@]}" --out "$B" >"$WORK/B1.log" &
+  pid=$!
+  at_checkpoint=-1
+  for _ in $(seq 2000); do
+    if [[ $at_checkpoint -lt 0 && -f $B/checkpoint/agent.bin ]]; then
+      at_checkpoint=$(rows "$B/metrics.csv")
+    fi
+    if [[ $at_checkpoint -ge 0 && $(rows "$B/metrics.csv") -gt $at_checkpoint ]]; then break; fi
+    sleep 0.005
+  done
+  kill -KILL $pid 2>/dev/null || fail "run B ended before it could be killed"
+  status=0
+  { wait $pid; } 2>/dev/null || status=$?
+  [[ $status == 137 ]] || fail "run B exited with $status, expected 137 (SIGKILL)"
+  killed_at=$(tail -n1 "$B/metrics.csv" | cut -d, -f1)
+  echo "killed run B after iteration $killed_at (metrics rows: $(rows "$B/metrics.csv"))"
+  [[ $killed_at -lt $((FRAMES / 200)) ]] || fail "run B was killed only after its last row"
+
+  expect_error 2 "cannot be combined with --env" "$TRAIN" --resume "$B" --env gridworld
+  expect_error 2 "cannot be combined with --set" "$TRAIN" --resume "$B" --set latent_dim=4
+  "$TRAIN" --resume "$B" >"$WORK/B2.log"
+  grep -q "resuming hyperx on treasure_mountain" "$WORK/B2.log" || fail "no resume line"
+  grep -q "^done: $FRAMES frames" "$WORK/B2.log" || fail "run B did not finish: $(cat "$WORK/B2.log")"
+
+  # The resumed run wrote what the uninterrupted one did.
+  diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$B/metrics.csv") ||
+    fail "metrics.csv of the resumed run differs"
+  [[ $(rows "$A/metrics.csv") == $((FRAMES / 200 / 2)) ]] || fail "expected one row per evaluation"
+  cmp "$A/learning_curve.png" "$B/learning_curve.png" || fail "the learning curves differ"
+  for j in 0 1 2 3; do
+    cmp "$A/rollouts/task$j.svg" "$B/rollouts/task$j.svg" || fail "rollouts/task$j.svg differs"
+  done
+  [[ $(wc -l <"$A/iterations.jsonl") == $((FRAMES / 200)) ]] || fail "iterations.jsonl: one line per iteration"
+  [[ $(wc -l <"$B/iterations.jsonl") == $((FRAMES / 200)) ]] || fail "iterations.jsonl of B"
+
+  for f in config.json metrics.csv iterations.jsonl learning_curve.png checkpoint/agent.bin \
+    rollouts/task0.svg rollouts/task3.svg; do
+    [[ -s $A/$f ]] || fail "$A/$f is missing or empty"
+  done
+  [[ $(head -c 8 "$A/learning_curve.png" | od -An -tx1 | tr -d ' \n') == 89504e470d0a1a0a ]] ||
+    fail "learning_curve.png is not a PNG"
+  grep -q "<svg" "$A/rollouts/task0.svg" || fail "rollouts/task0.svg is not an SVG"
+  grep -q "<polyline" "$A/rollouts/task0.svg" || fail "rollouts/task0.svg has no path"
+  for key in '"env": "treasure_mountain"' '"method": "hyperx"' '"seed": 3' '"library_version"' \
+    '"compiler"' '"cores"' '"started"' '"latent_dim": 3' '"num_frames": 8000'; do
+    grep -q "$key" "$A/config.json" || fail "config.json lacks $key"
+  done
+  grep -q '"resumed"' "$B/config.json" || fail "config.json of B does not record the resume"
+  ls "$A"/rollouts/*.tmp "$A"/*.tmp 2>/dev/null && fail "temporary files left behind"
+
+  # C: on two threads, stopped by SIGTERM (it saves a checkpoint and exits with 128 + 15), then
+  # resumed on one: the threads do not change the results either.
+  C=$WORK/C
+  rm -rf "$C"
+  "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 --threads 2 \
+    --set "${TINY[@]}" --out "$C" >"$WORK/C1.log" &
+  pid=$!
+  for _ in $(seq 2000); do
+    [[ $(rows "$C/metrics.csv") -ge 1 ]] && break
+    sleep 0.005
+  done
+  kill -TERM $pid 2>/dev/null || fail "run C ended before it could be stopped"
+  status=0
+  wait $pid || status=$?
+  [[ $status == 143 ]] || fail "run C exited with $status, expected 143: $(cat "$WORK/C1.log")"
+  grep -q "^stopped: " "$WORK/C1.log" || fail "run C did not report the stop: $(cat "$WORK/C1.log")"
+  grep -q "continue with: .*--resume" "$WORK/C1.log" || fail "run C did not say how to resume"
+  "$TRAIN" --resume "$C" --threads 1 >"$WORK/C2.log"
+  diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$C/metrics.csv") ||
+    fail "metrics.csv of the stopped and resumed run differs"
+
+  # A new run refuses to overwrite an existing one unless asked to.
+  expect_error 2 "already holds a run" "$TRAIN" --frames 400 --set "${TINY[@]}" --out "$A"
+
+  # hyperx-eval on the finished run.
+  "$EVAL" --run "$A" --tasks 5 --render >"$WORK/eval.log"
+  cat "$WORK/eval.log"
+  grep -Eq "episode 1: return +-?[0-9.]+ \+- [0-9.]+" "$WORK/eval.log" || fail "no return printed"
+  grep -q "success" "$WORK/eval.log" || fail "no success rate printed"
+  grep -q "meta-episode return" "$WORK/eval.log" || fail "no meta-episode return printed"
+  [[ -s $A/eval/task4.svg && ! -e $A/eval/task5.svg ]] || fail "expected eval/task0..4.svg"
+  echo "PASS"
+  ;;
+
+bad_input)
+  D=$WORK/bad
+  rm -rf "$D"
+  mkdir -p "$WORK"
+  expect_error 2 "unknown preset 'nowhere'" "$TRAIN" --env nowhere --out "$D"
+  expect_error 2 "'latnt_dim'.*did you mean 'latent_dim'" "$TRAIN" --set latnt_dim=3 --out "$D"
+  expect_error 2 "unknown method 'hyperz'" "$TRAIN" --method hyperz --out "$D"
+  expect_error 2 "num_frames: expected a finite number, got 'lots'" "$TRAIN" --frames lots --out "$D"
+  expect_error 2 "policy_gamma: expected a value in \[0, 1\], got 1.5" \
+    "$TRAIN" --set policy_gamma=1.5 --out "$D"
+  expect_error 2 "expected key=value, got 'latent_dim'" "$TRAIN" --set latent_dim --out "$D"
+  expect_error 2 "--seed" "$TRAIN" --seed minus-one --out "$D"
+  expect_error 2 "--bogus" "$TRAIN" --bogus
+  expect_error 2 "is not valid JSON" "$TRAIN" --config "$0" --out "$D"
+  expect_error 2 "cannot read '$WORK/none.json'" "$TRAIN" --config "$WORK/none.json" --out "$D"
+  expect_error 2 "'$WORK/nowhere' is not a directory" "$TRAIN" --resume "$WORK/nowhere"
+  [[ ! -e $D ]] || fail "a rejected command created its run directory"
+
+  # hyperx-eval on missing and damaged run directories.
+  expect_error 2 "'$WORK/nowhere' is not a directory" "$EVAL" --run "$WORK/nowhere"
+  expect_error 2 "--run is required" "$EVAL"
+  "$TRAIN" --frames 400 --set "${TINY[@]}" --out "$D" >/dev/null
+  "$EVAL" --run "$D" --tasks 2 >/dev/null || fail "hyperx-eval failed on a good run"
+  expect_error 2 "--tasks: expected a positive number, got 0" "$EVAL" --run "$D" --tasks 0
+  head -c 2000 "$D/checkpoint/agent.bin" >"$D/checkpoint/agent.bin.cut"
+  mv "$D/checkpoint/agent.bin.cut" "$D/checkpoint/agent.bin"
+  expect_error 2 "checkpoint" "$EVAL" --run "$D"
+  expect_error 2 "checkpoint" "$TRAIN" --resume "$D"
+  rm -r "$D/checkpoint"
+  expect_error 2 "no checkpoint" "$EVAL" --run "$D"
+  expect_error 2 "has no checkpoint yet" "$TRAIN" --resume "$D"
+  echo '{"env": "treasure_mountain", "method"' >"$D/config.json"
+  expect_error 2 "config.json' is not valid JSON" "$EVAL" --run "$D"
+  echo '{"env": "treasure_mountain", "method": "hyperx", "seed": 1, "config": {"latnt_dim": 3}}' \
+    >"$D/config.json"
+  expect_error 2 "unknown configuration key 'latnt_dim'" "$EVAL" --run "$D"
+  rm "$D/config.json"
+  expect_error 2 "has no config.json" "$EVAL" --run "$D"
+  echo "PASS"
+  ;;
+
+list)
+  out=$("$TRAIN" --list) || fail "--list exited with $?"
+  for word in treasure_mountain gridworld point_robot varibad_state_novelty latent_dim \
+    "size of the latent task variable" weight_exploration_bonus_hyperstate; do
+    grep -q -- "$word" <<<"$out" || fail "--list does not mention '$word'"
+  done
+  help=$("$TRAIN" --help) || fail "--help exited with $?"
+  for word in --env --method --frames --set --config --threads --resume --list --out Examples; do
+    grep -q -- "$word" <<<"$help" || fail "--help does not mention '$word'"
+  done
+  "$EVAL" --help | grep -q -- "--render" || fail "hyperx-eval --help does not mention --render"
+  echo "PASS"
+  ;;
+
+*)
+  fail "unknown case '$CASE'"
+  ;;
+esac
