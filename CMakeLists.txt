@@ -7,6 +7,7 @@ option(HYPERX_BUILD_EXAMPLES "Build the example trainers" ${PROJECT_IS_TOP_LEVEL
 option(HYPERX_BUILD_BENCHMARKS "Build the kernel benchmarks (Google Benchmark)" ${PROJECT_IS_TOP_LEVEL})
 option(HYPERX_NATIVE "Compile all of the project's own executables with -march=native" OFF)
 option(HYPERX_NATIVE_BENCHMARKS "Compile the benchmarks with -march=native (they run where built)" ON)
+option(HYPERX_NATIVE_EXAMPLES "Compile the trainer (hyperx-train, hyperx-eval) with -march=native" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -33,7 +34,7 @@ endif()
 # GCC 12's own AVX-512 intrinsics (_mm512_undefined_ps) trip -W(maybe-)uninitialized once
 # inlined into Eigen's packet code (GCC bug 105593, fixed in 13): a false positive that
 # -Werror would turn into a failed build wherever -march=native enables AVX-512.
-if((HYPERX_NATIVE OR HYPERX_NATIVE_BENCHMARKS) AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
+if((HYPERX_NATIVE OR HYPERX_NATIVE_BENCHMARKS OR HYPERX_NATIVE_EXAMPLES) AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU"
    AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   set(HYPERX_GCC12_AVX512_WORKAROUND -Wno-maybe-uninitialized -Wno-uninitialized)
 endif()

@@ -3,11 +3,14 @@
 // rollout with one encoder step per env step, the bonuses, PPO, the VAE and RND updates).
 // Agents are warmed up past precollect_len and the bonus fit first, so every timed iteration
 // updates everything. Counters: frames/s, and the share of the time each phase takes.
+// Evaluations, logging and checkpoints are not included (hyperx-train adds them).
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <memory>
 
 #include "hyperx/agent.hpp"
+#include "hyperx/core/allocator.hpp"
 
 namespace {
 
@@ -57,4 +60,13 @@ HYPERX_TRAINING_BENCHMARK(point_robot_varibad, VariBadAgent<env::SparsePointRobo
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// As hyperx-train: freed memory is kept for reuse (core/allocator.hpp), unless
+// HYPERX_DEFAULT_ALLOCATOR is set (to measure what that setting is worth).
+int main(int argc, char** argv) {
+  if (!std::getenv("HYPERX_DEFAULT_ALLOCATOR")) hyperx::keep_freed_memory();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

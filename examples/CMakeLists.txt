@@ -17,6 +17,12 @@ target_link_libraries(hyperx_trainers
   PUBLIC hyperx::hyperx
   PRIVATE hyperx_project_options nlohmann_json::nlohmann_json)
 
+# The trainer runs where it is built, like the benchmarks: -march=native lets Eigen use the
+# machine's vector units (AVX2/AVX-512 instead of SSE2: the GEMMs run 2-4x faster).
+if(HYPERX_NATIVE_EXAMPLES AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(hyperx_trainers PRIVATE -march=native ${HYPERX_GCC12_AVX512_WORKAROUND})
+endif()
+
 add_executable(hyperx-train train_main.cpp)
 target_link_libraries(hyperx-train PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
 add_executable(hyperx-eval eval_main.cpp)

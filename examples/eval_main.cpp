@@ -6,10 +6,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include <hyperx/core/allocator.hpp>
+
 #include "cli.hpp"
 
 int main(int argc, char** argv) {
   using namespace hyperx;
+  keep_freed_memory();
   CLI::App app{
       "Evaluates the checkpoint of a hyperx-train run (rebuilt from its config.json) on fresh\n"
       "tasks: one meta-episode per task, deterministic actions, the belief updated online.\n"

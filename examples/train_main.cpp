@@ -14,6 +14,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include <hyperx/core/allocator.hpp>
+
 #include "cli.hpp"
 
 namespace {
@@ -60,6 +62,7 @@ void remove_run_files(const fs::path& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  hyperx::keep_freed_memory();  // the loop's large temporaries are reused, not page-faulted in
   CLI::App app{
       "Meta-trains an agent on one of the HyperX paper's environments. The run directory gets\n"
       "config.json (the machine and the whole configuration), metrics.csv (one row per\n"
