@@ -27,31 +27,6 @@ namespace driver_detail {
 
 namespace fs = std::filesystem;
 
-/// 950, 12.5k, 2.00M.
-inline std::string frames_text(double v) {
-  char buf[32];
-  if (v >= 1e6)
-    std::snprintf(buf, sizeof buf, "%.2fM", v / 1e6);
-  else if (v >= 1e4)
-    std::snprintf(buf, sizeof buf, "%.1fk", v / 1e3);
-  else
-    std::snprintf(buf, sizeof buf, "%.0f", v);
-  return buf;
-}
-
-/// 12.3s, 4m05s, 2h10m.
-inline std::string seconds_text(double s) {
-  char buf[32];
-  const long t = std::lround(s);
-  if (t >= 3600)
-    std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
-  else if (t >= 60)
-    std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%.1fs", s);
-  return buf;
-}
-
 // ---- pictures of rollouts ------------------------------------------------------------------
 
 inline viz::Svg scene(const env::TreasureMountain&, const Vector<double>& task,
@@ -268,7 +243,7 @@ class Pictures {
     const train::EvalReport rep = agent.evaluate(picture_tasks, picture_seed, picture_tasks);
     write_rollouts(agent, rep, dir_ / "rollouts",
                    "iteration " + std::to_string(agent.iteration()) + ", " +
-                       frames_text(agent.frames()) + " frames,");
+                       train::compact_count(agent.frames()) + " frames,");
   }
 
   fs::path dir_;
@@ -343,8 +318,9 @@ int train_agent(const Options& o) {
   std::printf("\n%s: %.0f frames (%ld iterations)", agent.done() ? "done" : "stopped",
               agent.frames(), long(agent.iteration()));
   if (o.resume) std::printf(", %.0f of them in this session", frames);
-  std::printf("\nwall time %s (training in total %s), %.0f frames/s\n", seconds_text(wall).c_str(),
-              seconds_text(agent.elapsed()).c_str(), wall > 0 ? frames / wall : 0.0);
+  std::printf("\nwall time %s (training in total %s), %.0f frames/s\n",
+              train::compact_duration(wall).c_str(),
+              train::compact_duration(agent.elapsed()).c_str(), wall > 0 ? frames / wall : 0.0);
   if (!pictures.curve().empty()) {
     const CurvePoint& last = pictures.curve().back();
     std::printf("last evaluation (%.0f frames, %ld tasks): return per episode", last.frames,
@@ -378,7 +354,7 @@ int evaluate_agent(const Options& o) {
               agent.frames());
   std::printf("evaluated %ld tasks (seed %llu), %ld episode%s each, deterministic actions, in %s\n",
               long(rep.tasks()), static_cast<unsigned long long>(o.eval_seed), long(rep.episodes()),
-              rep.episodes() == 1 ? "" : "s", seconds_text(secs).c_str());
+              rep.episodes() == 1 ? "" : "s", train::compact_duration(secs).c_str());
   for (Index k = 0; k < rep.episodes(); ++k) {
     const train::Summary s = rep.episode_return(k);
     std::printf("  episode %ld: return %10.3f +- %.3f (95%% CI)", long(k + 1), s.mean, s.ci95);

@@ -58,18 +58,8 @@ struct BonusPartNames<bonus::Sum<Bs...>> {
   }
 };
 
-namespace callbacks_detail {
-
-inline std::string number(double v) {
-  if (std::isnan(v)) return "";
-  std::ostringstream s;
-  s.precision(9);
-  s << v;
-  return s.str();
-}
-
-/// Compact counts: 950, 12.5k, 2.0M.
-inline std::string compact(double v) {
+/// Counts for people: 950, 12.5k, 2.00M.
+inline std::string compact_count(double v) {
   char buf[32];
   if (std::abs(v) >= 1e6)
     std::snprintf(buf, sizeof buf, "%.2fM", v / 1e6);
@@ -80,17 +70,28 @@ inline std::string compact(double v) {
   return buf;
 }
 
-inline std::string duration(double s) {
+/// Durations for people: 12.3s, 4m05s, 2h10m ("?" if unknown).
+inline std::string compact_duration(double s) {
   char buf[32];
   if (!std::isfinite(s) || s < 0) return "?";
-  const long t = long(s + 0.5);
+  const long t = std::lround(s);
   if (t >= 3600)
     std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
   else if (t >= 60)
     std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
   else
-    std::snprintf(buf, sizeof buf, "%lds", t);
+    std::snprintf(buf, sizeof buf, "%.1fs", s);
   return buf;
+}
+
+namespace callbacks_detail {
+
+inline std::string number(double v) {
+  if (std::isnan(v)) return "";
+  std::ostringstream s;
+  s.precision(9);
+  s << v;
+  return s.str();
 }
 
 /// Keeps the header and the rows whose first column (the iteration) is at most `iteration`:
@@ -334,16 +335,16 @@ class Progress {
   template <class Agent>
   std::string line(Agent& agent, const IterationStats& st,
                    std::chrono::steady_clock::time_point now) const {
-    using namespace callbacks_detail;
     const double secs = std::chrono::duration<double>(now - start_).count();
     const double fps = secs > 0 ? (agent.frames() - start_frames_) / secs : 0;
     const double left = agent.config().run.num_frames - agent.frames();
     char buf[256];
     std::snprintf(buf, sizeof buf,
                   "frames %s/%s | %s fps | it %ld | eval return %s | ppo %.3g vae %.3g | ETA %s",
-                  compact(agent.frames()).c_str(), compact(agent.config().run.num_frames).c_str(),
-                  compact(fps).c_str(), long(st.iteration), eval_.empty() ? "-" : eval_.c_str(),
-                  st.ppo.loss, st.vae.total, duration(fps > 0 ? left / fps : -1).c_str());
+                  compact_count(agent.frames()).c_str(),
+                  compact_count(agent.config().run.num_frames).c_str(), compact_count(fps).c_str(),
+                  long(st.iteration), eval_.empty() ? "-" : eval_.c_str(), st.ppo.loss,
+                  st.vae.total, compact_duration(fps > 0 ? left / fps : -1).c_str());
     return buf;
   }
 
