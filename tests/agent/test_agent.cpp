@@ -2,6 +2,7 @@
 // determinism, bit-exact resume from a checkpoint, atomic checkpoints and the metrics log.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -318,7 +319,64 @@ TEST(Agent, AResumedRunWritesTheSameMetrics) {
   b.train(log);
   const std::string a_csv = read(full / "metrics.csv"), b_csv = read(cut / "metrics.csv");
   EXPECT_GT(std::count(a_csv.begin(), a_csv.end(), '\n'), 5);
+  EXPECT_NE(a_csv.find(",climbed_first,climbed,found,steps_to_treasure,"), std::string::npos);
   EXPECT_EQ(without_wall_time(a_csv), without_wall_time(b_csv));
+}
+
+}  // namespace
+}  // namespace hyperx
+
+namespace hyperx {
+namespace {
+
+/// A recorded meta-episode along the given positions (obs = position padded with zeros).
+train::EpisodeRecord walk(const std::vector<std::array<double, 2>>& positions,
+                          const std::vector<double>& rewards, Index obs_dim,
+                          std::vector<Index> episode = {}) {
+  train::EpisodeRecord r;
+  r.observations = Matrix<double>::Zero(obs_dim, Index(positions.size()));
+  for (std::size_t t = 0; t < positions.size(); ++t)
+    r.observations.col(Index(t)).head(2) << positions[t][0], positions[t][1];
+  r.rewards = rewards;
+  r.episode = episode.empty() ? std::vector<Index>(rewards.size(), 0) : episode;
+  return r;
+}
+
+TEST(Strategy, TreasureMountainTellsClimbingFromCircling) {
+  train::EvalReport rep;
+  // Climbs to the top (step 2), then finds the treasure (step 4).
+  rep.records.push_back(
+      walk({{0, -1}, {0, -0.5}, {0, 0.05}, {0.5, 0.5}, {1, 0}}, {-5, -5.5, -5.45, -5, 10}, 4));
+  // Circles and finds the treasure at step 2 without climbing.
+  rep.records.push_back(walk({{0, -1}, {0.5, -0.9}, {1, 0}}, {-5, 10}, 4));
+  const auto m = strategy_metrics(env::TreasureMountain{}, rep);
+  ASSERT_EQ(m.size(), 4u);
+  EXPECT_EQ(m[0], (std::pair<std::string, double>{"climbed_first", 0.5}));
+  EXPECT_EQ(m[1].second, 0.5);            // climbed
+  EXPECT_EQ(m[2].second, 1.0);            // found
+  EXPECT_EQ(m[3].second, (5 + 2) / 2.0);  // steps until the treasure: the 5th and the 2nd
+}
+
+TEST(Strategy, GridWorldCountsTheStagesAndPointRobotTheEpisodes) {
+  train::EvalReport grid;
+  grid.records.push_back(walk({{0, 0}, {0, 0}, {0, 0}}, {1.0, 10.0}, 2));
+  grid.records.push_back(walk({{0, 0}, {0, 0}}, {-0.1}, 2));
+  const auto g = strategy_metrics(env::MultiStageGridWorld{}, grid);
+  ASSERT_EQ(g.size(), 3u);
+  EXPECT_EQ(g[0].second, 0.5);
+  EXPECT_EQ(g[1].second, 0.5);
+  EXPECT_EQ(g[2].second, 0.0);
+
+  train::EvalReport pr;
+  train::EpisodeRecord r = walk({{0, 0}, {0.5, 0.5}, {0, 0}, {0.95, 0.1}}, {0, 0, 0}, 3, {0, 1, 1});
+  r.task = Vector<double>{{1.0, 0.0}};
+  pr.records.push_back(r);
+  // Through the generic entry point, as the agent calls it (SparsePointRobot is a PointRobot).
+  const auto p = train::strategy_of(env::SparsePointRobot{}, pr);
+  ASSERT_EQ(p.size(), 2u);
+  EXPECT_EQ(p[0], (std::pair<std::string, double>{"found_ep1", 0.0}));
+  EXPECT_EQ(p[1], (std::pair<std::string, double>{"found_ep2", 1.0}));
+  EXPECT_TRUE(train::strategy_of(env::PointRobot{}, train::EvalReport{}).empty());
 }
 
 }  // namespace

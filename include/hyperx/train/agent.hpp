@@ -18,6 +18,7 @@
 #include "hyperx/train/concepts.hpp"
 #include "hyperx/train/config.hpp"
 #include "hyperx/train/report.hpp"
+#include "hyperx/train/strategy.hpp"
 
 namespace hyperx {
 
@@ -129,7 +130,10 @@ class Agent {
     while (!done() && !stop) {
       const train::IterationStats stats = iterate();
       if (iteration_ % config_.run.eval_interval == 0 || done()) {
-        const train::EvalReport report = evaluate(config_.run.eval_tasks, eval_seed(), 0);
+        // Every task is recorded so the strategy metrics see all of them.
+        train::EvalReport report =
+            evaluate(config_.run.eval_tasks, eval_seed(), config_.run.eval_tasks);
+        report.strategy = train::strategy_of(prototype_, report);
         (train::callback::evaluation(callbacks, *this, report), ...);
       }
       // Every callback sees the iteration, even when an earlier one asks to stop.

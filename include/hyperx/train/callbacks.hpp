@@ -122,7 +122,8 @@ inline void truncate_log(const std::filesystem::path& path, Index iteration, boo
 }  // namespace callbacks_detail
 
 /// One metrics row per evaluation into `<dir>/metrics.csv`: iteration, frames, wall time,
-/// return (mean and 95% CI) and success per episode, the meta-episode return, and the last
+/// return (mean and 95% CI) and success per episode, the strategy metrics
+/// (train/strategy.hpp), the meta-episode return, and the last
 /// iteration's training reward, bonus parts and losses. A resumed run first drops the rows
 /// after its checkpoint, so the file is what an uninterrupted run writes.
 class CsvLog {
@@ -163,6 +164,7 @@ class CsvLog {
         out << ",return_ep" << k + 1 << ",return_ci95_ep" << k + 1;
       if (r.has_success())
         for (Index k = 0; k < r.episodes(); ++k) out << ",success_ep" << k + 1;
+      for (const auto& [name, value] : r.strategy) out << ',' << name;
       out << ",meta_return,train_reward,bonus_total";
       for (const auto& n : parts_) out << ",bonus_" << n;
       out << ",ppo_value_loss,ppo_action_loss,ppo_entropy,ppo_approx_kl,ppo_clip_fraction"
@@ -176,6 +178,7 @@ class CsvLog {
     }
     if (r.has_success())
       for (Index k = 0; k < r.episodes(); ++k) out << ',' << number(r.success_rate(k));
+    for (const auto& [name, value] : r.strategy) out << ',' << number(value);
     out << ',' << number(r.meta_return().mean) << ',' << number(st.reward_raw) << ','
         << number(st.bonus);
     for (const auto& n : parts_) {

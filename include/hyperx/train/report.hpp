@@ -70,6 +70,10 @@ struct EpisodeRecord {
   std::vector<Index> episode;   ///< the MDP episode (0..k-1) of each step
 };
 
+/// Named numbers that tell strategies apart (train/strategy.hpp), in a fixed order per
+/// environment.
+using StrategyMetrics = std::vector<std::pair<std::string, double>>;
+
 /// An evaluation on fresh tasks: one meta-episode of k MDP episodes per task, deterministic
 /// actions, the belief updated online from the prior.
 struct EvalReport {
@@ -78,6 +82,7 @@ struct EvalReport {
   Matrix<double> returns;  ///< k x tasks: return of each MDP episode
   Matrix<double> success;  ///< k x tasks: 1 if the episode succeeded (empty if undefined)
   std::vector<EpisodeRecord> records;
+  StrategyMetrics strategy;  ///< filled by Agent::train from all its tasks' records
 
   [[nodiscard]] Index tasks() const { return returns.cols(); }
   [[nodiscard]] Index episodes() const { return returns.rows(); }
