@@ -28,6 +28,11 @@ target_link_libraries(hyperx-train PRIVATE hyperx_trainers hyperx_project_option
 add_executable(hyperx-eval eval_main.cpp)
 target_link_libraries(hyperx-eval PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
 
+# hyperx-results: learning curves and tables from a folder of runs (docs/results.md).
+add_executable(hyperx-results results_main.cpp)
+target_link_libraries(hyperx-results PRIVATE hyperx::hyperx hyperx_project_options CLI11::CLI11
+                                             nlohmann_json::nlohmann_json)
+
 # Their tests live in tests/cli/ but are registered here, where the targets exist (the
 # top-level CMakeLists.txt configures tests/ before examples/).
 if(HYPERX_BUILD_TESTS)

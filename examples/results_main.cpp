@@ -1,0 +1,191 @@
+// hyperx-results: gathers the runs of hyperx-train below a folder into learning curves (mean
+// and spread over seeds, one picture per environment) and a Markdown table per environment
+// (one row per run: frames, wall time, the last evaluation's returns, success and strategy
+// metrics). docs/results.md is written from its output.
+//
+//   hyperx-results --runs runs/results --out docs/results > tables.md
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <hyperx/core/error.hpp>
+#include <hyperx/viz/plot.hpp>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// metrics.csv: the header and the rows, as numbers (NaN where a cell is empty).
+struct Metrics {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+
+  [[nodiscard]] int column(const std::string& name) const {
+    const auto it = std::find(columns.begin(), columns.end(), name);
+    return it == columns.end() ? -1 : int(it - columns.begin());
+  }
+  [[nodiscard]] std::vector<double> series(const std::string& name) const {
+    std::vector<double> out;
+    const int c = column(name);
+    for (const auto& r : rows) out.push_back(c >= 0 && c < int(r.size()) ? r[std::size_t(c)] : NAN);
+    return out;
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream in(line);
+  std::string cell;
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  return cells;
+}
+
+Metrics read_metrics(const fs::path& file) {
+  std::ifstream in(file);
+  hyperx::detail::require(bool(in), "cannot read '", file.string(), "'");
+  Metrics m;
+  std::string line;
+  if (std::getline(in, line)) m.columns = split(line);
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    for (const std::string& c : split(line)) row.push_back(c.empty() ? NAN : std::stod(c));
+    m.rows.push_back(row);
+  }
+  return m;
+}
+
+struct Run {
+  fs::path dir;
+  std::string env, method;
+  long long seed = 0;
+  Metrics metrics;
+};
+
+std::string fixed(double v, int digits = 2) {
+  if (std::isnan(v)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string count(double v) {
+  char buf[32];
+  if (v >= 1e6)
+    std::snprintf(buf, sizeof buf, "%.3gM", v / 1e6);
+  else
+    std::snprintf(buf, sizeof buf, "%.0fk", v / 1e3);
+  return buf;
+}
+
+/// The columns to report besides frames and wall time: returns per episode, success, strategy.
+std::vector<std::string> reported(const Metrics& m) {
+  std::vector<std::string> out;
+  bool in_strategy = false;
+  for (const std::string& c : m.columns) {
+    if (c.rfind("return_ep", 0) == 0 || c.rfind("success_ep", 0) == 0) {
+      out.push_back(c);
+      in_strategy = true;
+    } else if (c == "meta_return") {
+      break;
+    } else if (in_strategy && c.rfind("return_ci95", 0) != 0) {
+      out.push_back(c);  // the strategy metrics sit between success and meta_return
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Gathers hyperx-train runs into learning curves and Markdown tables.",
+               "hyperx-results"};
+  std::string runs_dir = "runs/results", out_dir = "docs/results";
+  app.add_option("--runs", runs_dir, "folder whose subfolders are hyperx-train runs");
+  app.add_option("--out", out_dir, "where the learning-curve pictures go");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    std::vector<Run> runs;
+    for (const auto& entry : fs::directory_iterator(runs_dir)) {
+      const fs::path cfg = entry.path() / "config.json", csv = entry.path() / "metrics.csv";
+      if (!entry.is_directory() || !fs::exists(cfg) || !fs::exists(csv)) continue;
+      Run r;
+      r.dir = entry.path();
+      const nlohmann::json j = nlohmann::json::parse(std::ifstream(cfg));
+      r.env = j.at("env");
+      r.method = j.at("method");
+      r.seed = j.at("seed");
+      r.metrics = read_metrics(csv);
+      if (!r.metrics.rows.empty()) runs.push_back(std::move(r));
+    }
+    hyperx::detail::require(!runs.empty(), "no runs with metrics below '", runs_dir, "'");
+    std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) {
+      return std::tie(a.env, a.method, a.seed) < std::tie(b.env, b.method, b.seed);
+    });
+    fs::create_directories(out_dir);
+    std::map<std::string, std::vector<const Run*>> by_env;
+    for (const Run& r : runs) by_env[r.env].push_back(&r);
+
+    for (const auto& [env, list] : by_env) {
+      // Learning curve: the meta-episode return, mean and min..max over seeds, per method.
+      std::map<std::string, std::vector<const Run*>> by_method;
+      for (const Run* r : list) by_method[r->method].push_back(r);
+      hyperx::viz::LinePlot plot;
+      plot.title = env + ": evaluation return of the meta-episode (mean, min-max over seeds)";
+      plot.x_label = "frames";
+      plot.y_label = "return";
+      for (const auto& [method, rs] : by_method) {
+        std::size_t n = rs.front()->metrics.rows.size();
+        for (const Run* r : rs) n = std::min(n, r->metrics.rows.size());
+        std::vector<double> x = rs.front()->metrics.series("frames");
+        x.resize(n);
+        std::vector<std::vector<double>> ys;
+        for (const Run* r : rs) {
+          auto y = r->metrics.series("meta_return");
+          y.resize(n);
+          ys.push_back(y);
+        }
+        plot.add(hyperx::viz::over_seeds(method + " (" + std::to_string(rs.size()) + " seeds)", x,
+                                         ys, hyperx::viz::Band::min_max));
+      }
+      const fs::path png = fs::path(out_dir) / (env + "_learning_curves.png");
+      plot.save(png.string(), 900, 520);
+
+      // The table: one row per run, the last evaluation.
+      const std::vector<std::string> cols = reported(list.front()->metrics);
+      std::cout << "### " << env << "\n\n![learning curves](" << png.filename().string()
+                << ")\n\n| method | seed | frames | wall time | evaluations |";
+      for (const auto& c : cols) std::cout << ' ' << c << " |";
+      std::cout << "\n|---|---|---|---|---|";
+      for (std::size_t i = 0; i < cols.size(); ++i) std::cout << "---|";
+      std::cout << '\n';
+      for (const Run* r : list) {
+        const auto& m = r->metrics;
+        const auto& last = m.rows.back();
+        const auto cell = [&](const std::string& name) {
+          const int c = m.column(name);
+          return c >= 0 && c < int(last.size()) ? last[std::size_t(c)] : NAN;
+        };
+        std::cout << "| " << r->method << " | " << r->seed << " | " << count(cell("frames"))
+                  << " | " << fixed(cell("wall_time") / 60, 1) << " min | " << m.rows.size()
+                  << " |";
+        for (const auto& c : cols) std::cout << ' ' << fixed(cell(c)) << " |";
+        std::cout << '\n';
+      }
+      std::cout << '\n';
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hyperx-results: %s\n", e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Reruns the table of docs/results.md: HyperX and VariBAD on the three navigation
+# environments and the two Treasure Mountain ablations, 3 seeds each, JOBS runs at a time.
+# Each run lives in runs/results/<env>_<method>_s<seed>/. Interrupted runs resume from their
+# checkpoint (bit-exactly); finished runs are skipped, so the script can be rerun at any time.
+# Then `hyperx-results --runs runs/results --out docs/results` draws the curves and tables.
+#
+# Budgets (frames per run) can be set from the environment; the defaults fit about an hour on
+# 2 cores. The paper's budgets: TM_FRAMES=8e7 GRID_FRAMES=1e8 PR_FRAMES=5e7.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TRAIN=${TRAIN:-./build/release/examples/hyperx-train}
+ROOT=${ROOT:-runs/results}
+JOBS=${JOBS:-2}
+SEEDS=${SEEDS:-"1 2 3"}
+TM_FRAMES=${TM_FRAMES:-1e7}
+TM_ABLATION_FRAMES=${TM_ABLATION_FRAMES:-4e6}
+GRID_FRAMES=${GRID_FRAMES:-4e6}
+PR_FRAMES=${PR_FRAMES:-4e6}
+
+if [ ! -x "$TRAIN" ]; then
+  source tools/ensure-deps.sh
+  cmake --preset release
+  cmake --build --preset release -j "$(nproc)" --target hyperx-train hyperx-results
+fi
+
+# One line per run: env method frames seed (longest first, so JOBS parallel runs pack well).
+runs() {
+  for s in $SEEDS; do
+    echo "treasure_mountain hyperx $TM_FRAMES $s"
+    echo "treasure_mountain varibad $TM_FRAMES $s"
+  done
+  for s in $SEEDS; do
+    echo "treasure_mountain hyperx_hyper_only $TM_ABLATION_FRAMES $s"
+    echo "treasure_mountain hyperx_error_only $TM_ABLATION_FRAMES $s"
+  done
+  for s in $SEEDS; do
+    echo "gridworld hyperx $GRID_FRAMES $s"
+    echo "gridworld varibad $GRID_FRAMES $s"
+    echo "point_robot hyperx $PR_FRAMES $s"
+    echo "point_robot varibad $PR_FRAMES $s"
+  done
+}
+
+one() {
+  local env=$1 method=$2 frames=$3 seed=$4
+  local dir="$ROOT/${env}_${method}_s${seed}"
+  if [ -f "$dir/finished" ]; then echo "skip $dir (finished)"; return 0; fi
+  mkdir -p "$ROOT"
+  if [ -f "$dir/checkpoint/agent.bin" ]; then
+    echo "resume $dir"
+    "$TRAIN" --resume "$dir" > "$dir.log" 2>&1
+  else
+    echo "start $dir ($frames frames)"
+    "$TRAIN" --env "$env" --method "$method" --frames "$frames" --seed "$seed" --out "$dir" \
+      --overwrite > "$dir.log" 2>&1
+  fi
+  touch "$dir/finished"
+  echo "done $dir: $(grep 'frames/s' "$dir.log" | tail -1)"
+}
+export -f one
+export TRAIN ROOT
+
+runs | xargs -P "$JOBS" -L 1 bash -c 'one "$@"' _
