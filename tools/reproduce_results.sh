@@ -14,9 +14,9 @@ ROOT=${ROOT:-runs/results}
 JOBS=${JOBS:-2}
 SEEDS=${SEEDS:-"1 2 3"}
 TM_FRAMES=${TM_FRAMES:-1e7}
-TM_ABLATION_FRAMES=${TM_ABLATION_FRAMES:-4e6}
-GRID_FRAMES=${GRID_FRAMES:-4e6}
-PR_FRAMES=${PR_FRAMES:-4e6}
+TM_ABLATION_FRAMES=${TM_ABLATION_FRAMES:-3e6}
+GRID_FRAMES=${GRID_FRAMES:-3e6}
+PR_FRAMES=${PR_FRAMES:-3e6}
 
 if [ ! -x "$TRAIN" ]; then
   source tools/ensure-deps.sh
@@ -24,17 +24,15 @@ if [ ! -x "$TRAIN" ]; then
   cmake --build --preset release -j "$(nproc)" --target hyperx-train hyperx-results
 fi
 
-# One line per run: env method frames seed (longest first, so JOBS parallel runs pack well).
+# One line per run: env method frames seed. Seed by seed, so that an interrupted script has
+# covered every environment and method before it adds seeds; longest first within a seed, so
+# JOBS parallel runs pack well.
 runs() {
   for s in $SEEDS; do
     echo "treasure_mountain hyperx $TM_FRAMES $s"
     echo "treasure_mountain varibad $TM_FRAMES $s"
-  done
-  for s in $SEEDS; do
     echo "treasure_mountain hyperx_hyper_only $TM_ABLATION_FRAMES $s"
     echo "treasure_mountain hyperx_error_only $TM_ABLATION_FRAMES $s"
-  done
-  for s in $SEEDS; do
     echo "gridworld hyperx $GRID_FRAMES $s"
     echo "gridworld varibad $GRID_FRAMES $s"
     echo "point_robot hyperx $PR_FRAMES $s"
@@ -47,14 +45,17 @@ one() {
   local dir="$ROOT/${env}_${method}_s${seed}"
   if [ -f "$dir/finished" ]; then echo "skip $dir (finished)"; return 0; fi
   mkdir -p "$ROOT"
+  local status=0
   if [ -f "$dir/checkpoint/agent.bin" ]; then
     echo "resume $dir"
-    "$TRAIN" --resume "$dir" > "$dir.log" 2>&1
+    "$TRAIN" --resume "$dir" >> "$dir.log" 2>&1 || status=$?
   else
     echo "start $dir ($frames frames)"
     "$TRAIN" --env "$env" --method "$method" --frames "$frames" --seed "$seed" --out "$dir" \
-      --overwrite > "$dir.log" 2>&1
+      --overwrite > "$dir.log" 2>&1 || status=$?
   fi
+  # A stopped or failed run keeps its checkpoint and is resumed by the next call.
+  if [ "$status" -ne 0 ]; then echo "stopped $dir (exit $status; see $dir.log)"; return 0; fi
   touch "$dir/finished"
   echo "done $dir: $(grep 'frames/s' "$dir.log" | tail -1)"
 }
