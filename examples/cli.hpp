@@ -5,6 +5,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -98,6 +100,32 @@ inline int run(const Options& o) {
   if (o.env == "point_robot") return run_point_robot(o);
   (void)presets::by_name(o.env);  // throws, listing the names
   throw Error("no driver for environment '" + o.env + "'");
+}
+
+/// Writes `text` to `file` through a temporary file and a rename (readers never see half).
+inline void write_atomically(const std::filesystem::path& file, const std::string& text) {
+  const std::filesystem::path tmp = std::filesystem::path(file) += ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    detail::require(bool(out), "cannot write '", tmp.string(), "'");
+    out << text;
+    out.flush();
+    detail::require(bool(out), "writing '", tmp.string(), "' failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  detail::require(!ec, "cannot rename '", tmp.string(), "' to '", file.string(),
+                  "': ", ec.message());
+}
+
+/// The cells of one metrics.csv line (an empty last cell kept).
+inline std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream in(line);
+  std::string cell;
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  return cells;
 }
 
 }  // namespace hyperx::cli

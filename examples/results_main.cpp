@@ -20,6 +20,8 @@
 #include <hyperx/viz/plot.hpp>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -41,24 +43,16 @@ struct Metrics {
   }
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream in(line);
-  std::string cell;
-  while (std::getline(in, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
-}
-
 Metrics read_metrics(const fs::path& file) {
   std::ifstream in(file);
   hyperx::detail::require(bool(in), "cannot read '", file.string(), "'");
   Metrics m;
   std::string line;
-  if (std::getline(in, line)) m.columns = split(line);
+  if (std::getline(in, line)) m.columns = hyperx::cli::split_csv(line);
   while (std::getline(in, line)) {
     std::vector<double> row;
-    for (const std::string& c : split(line)) row.push_back(c.empty() ? NAN : std::stod(c));
+    for (const std::string& c : hyperx::cli::split_csv(line))
+      row.push_back(c.empty() ? NAN : std::stod(c));
     m.rows.push_back(row);
   }
   return m;
@@ -110,8 +104,11 @@ int main(int argc, char** argv) {
   CLI::App app{"Gathers hyperx-train runs into learning curves and Markdown tables.",
                "hyperx-results"};
   std::string runs_dir = "runs/results", out_dir = "docs/results";
+  long long last_n = 3;
   app.add_option("--runs", runs_dir, "folder whose subfolders are hyperx-train runs");
   app.add_option("--out", out_dir, "where the learning-curve pictures go");
+  app.add_option("--last", last_n, "table cells average the last N evaluations (default 3)")
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     std::vector<Run> runs;
@@ -160,7 +157,8 @@ int main(int argc, char** argv) {
       const fs::path png = fs::path(out_dir) / (env + "_learning_curves.png");
       plot.save(png.string(), 900, 520);
 
-      // The table: one row per run, the last evaluation.
+      // The table: one row per run; metrics averaged over its last N evaluations (one evaluation
+      // of 16 tasks is noisy), frames and wall time of the last.
       const std::vector<std::string> cols = reported(list.front()->metrics);
       std::cout << "### " << env << "\n\n![learning curves](" << png.filename().string()
                 << ")\n\n| method | seed | frames | wall time | evaluations |";
@@ -175,10 +173,17 @@ int main(int argc, char** argv) {
           const int c = m.column(name);
           return c >= 0 && c < int(last.size()) ? last[std::size_t(c)] : NAN;
         };
+        const auto recent = [&](const std::string& name) {
+          const std::vector<double> v = m.series(name);
+          const std::size_t k = std::min<std::size_t>(std::size_t(last_n), v.size());
+          double sum = 0;
+          for (std::size_t i = v.size() - k; i < v.size(); ++i) sum += v[i];
+          return sum / double(k);
+        };
         std::cout << "| " << r->method << " | " << r->seed << " | " << count(cell("frames"))
                   << " | " << fixed(cell("wall_time") / 60, 1) << " min | " << m.rows.size()
                   << " |";
-        for (const auto& c : cols) std::cout << ' ' << fixed(cell(c)) << " |";
+        for (const auto& c : cols) std::cout << ' ' << fixed(recent(c)) << " |";
         std::cout << '\n';
       }
       std::cout << '\n';

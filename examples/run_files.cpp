@@ -79,20 +79,7 @@ void apply_object(train::AgentConfig& c, const json& object, const fs::path& fil
   }
 }
 
-void write_json(const fs::path& file, const json& j) {
-  const fs::path tmp = fs::path(file) += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    detail::require(bool(out), "cannot write '", tmp.string(), "'");
-    out << j.dump(2) << '\n';
-    out.flush();
-    detail::require(bool(out), "writing '", tmp.string(), "' failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  detail::require(!ec, "cannot rename '", tmp.string(), "' to '", file.string(),
-                  "': ", ec.message());
-}
+void write_json(const fs::path& file, const json& j) { write_atomically(file, j.dump(2) + "\n"); }
 
 }  // namespace
 

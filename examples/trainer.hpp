@@ -74,22 +74,6 @@ inline std::string returns_text(const train::EvalReport& rep, Index j) {
   return s;
 }
 
-/// Writes `text` to `file` through a temporary file and a rename (readers never see half).
-inline void write_atomically(const fs::path& file, const std::string& text) {
-  const fs::path tmp = fs::path(file) += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    detail::require(bool(out), "cannot write '", tmp.string(), "'");
-    out << text;
-    out.flush();
-    detail::require(bool(out), "writing '", tmp.string(), "' failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  detail::require(!ec, "cannot rename '", tmp.string(), "' to '", file.string(),
-                  "': ", ec.message());
-}
-
 /// One SVG per recorded meta-episode of `rep`: `dir`/task<j>.svg.
 template <class Agent>
 void write_rollouts(const Agent& agent, const train::EvalReport& rep, const fs::path& dir,
@@ -129,15 +113,6 @@ inline CurvePoint curve_point(const train::EvalReport& r) {
     p.ci95.push_back(as_logged(s.ci95));
   }
   return p;
-}
-
-inline std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream in(line);
-  std::string cell;
-  while (std::getline(in, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
 }
 
 inline double cell_value(const std::vector<std::string>& cells, std::size_t i) {
