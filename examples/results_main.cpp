@@ -137,9 +137,9 @@ int main(int argc, char** argv) {
       std::map<std::string, std::vector<const Run*>> by_method;
       for (const Run* r : list) by_method[r->method].push_back(r);
       hyperx::viz::LinePlot plot;
-      plot.title = env + ": evaluation return of the meta-episode (mean, min-max over seeds)";
+      plot.title = env + ": meta-episode return, mean and min-max over seeds";
       plot.x_label = "frames";
-      plot.y_label = "return";
+      plot.y_label = "evaluation return";
       for (const auto& [method, rs] : by_method) {
         std::size_t n = rs.front()->metrics.rows.size();
         for (const Run* r : rs) n = std::min(n, r->metrics.rows.size());
