@@ -23,8 +23,8 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from torch_bench_common import (context, emit, measure, prepare, selected,  # noqa: E402
-                                set_thread_environment)
+from torch_bench_common import (add_timing_arguments, context, emit, measure,  # noqa: E402
+                                prepare, selected, set_thread_environment)
 
 
 def parse_args():
@@ -33,12 +33,8 @@ def parse_args():
                    help="torch.set_num_threads and OPENBLAS_NUM_THREADS (default 1)")
     p.add_argument("--blas-threads", type=int, default=0,
                    help="OPENBLAS_NUM_THREADS if different from the torch threads (default: same)")
-    p.add_argument("--repetitions", type=int, default=5, help="timed runs per benchmark (default 5)")
-    p.add_argument("--min-time", type=float, default=0.5,
-                   help="seconds per timed run, as Google Benchmark's min time (default 0.5)")
-    p.add_argument("--warmup", type=float, default=0.3, help="seconds of warm-up (default 0.3)")
-    p.add_argument("--filter", default="", help="regular expression on benchmark names")
-    p.add_argument("--out", default="", help="write the JSON here (default: stdout only)")
+    add_timing_arguments(p, repetitions=5, min_time=0.5, warmup=0.3,
+                         min_time_help="seconds per timed run, as Google Benchmark's min time")
     return p.parse_args()
 
 

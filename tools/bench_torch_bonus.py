@@ -57,19 +57,16 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from torch_bench_common import blas_info, selected, set_thread_environment  # noqa: E402
+from torch_bench_common import (add_timing_arguments, blas_info, selected,  # noqa: E402
+                                set_thread_environment)
 
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("threads", nargs="?", type=int, default=1,
                    help="torch.set_num_threads and OPENBLAS_NUM_THREADS (default 1)")
-    p.add_argument("--repetitions", type=int, default=7, help="timed runs per benchmark (default 7)")
-    p.add_argument("--min-time", type=float, default=1.0,
-                   help="seconds per timed run, at least one call (default 1.0)")
-    p.add_argument("--warmup", type=float, default=1.0, help="seconds of warm-up (default 1.0)")
-    p.add_argument("--filter", default="", help="regular expression on benchmark names")
-    p.add_argument("--out", default="", help="write the results as JSON here")
+    add_timing_arguments(p, repetitions=7, min_time=1.0, warmup=1.0,
+                         out_help="write the results as JSON here")
     return p.parse_args(argv)
 
 

@@ -37,7 +37,8 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from torch_bench_common import context, emit, prepare, run_cases, set_thread_environment  # noqa: E402
+from torch_bench_common import (add_timing_arguments, context, emit, prepare,  # noqa: E402
+                                run_cases, set_thread_environment)
 
 
 def parse_args(argv=None):
@@ -46,13 +47,7 @@ def parse_args(argv=None):
                    help="torch.set_num_threads and OPENBLAS_NUM_THREADS (default 1)")
     p.add_argument("--blas-threads", type=int, default=0,
                    help="OPENBLAS_NUM_THREADS if not the same as threads (a diagnostic)")
-    p.add_argument("--repetitions", type=int, default=7,
-                   help="timed runs per benchmark (default 7)")
-    p.add_argument("--min-time", type=float, default=1.0,
-                   help="seconds per timed run, at least one call (default 1.0)")
-    p.add_argument("--warmup", type=float, default=2.0, help="seconds of warm-up (default 2.0)")
-    p.add_argument("--filter", default="", help="regular expression on benchmark names")
-    p.add_argument("--out", default="", help="write the JSON here (default: stdout only)")
+    add_timing_arguments(p, repetitions=7, min_time=1.0, warmup=2.0)
     return p.parse_args(argv)
 
 

@@ -17,6 +17,20 @@ import sys
 import time
 
 
+def add_timing_arguments(parser, repetitions, min_time, warmup,
+                         min_time_help="seconds per timed run, at least one call",
+                         out_help="write the JSON here (default: stdout only)"):
+    """The options every benchmark script takes, with its own defaults."""
+    parser.add_argument("--repetitions", type=int, default=repetitions,
+                        help=f"timed runs per benchmark (default {repetitions})")
+    parser.add_argument("--min-time", type=float, default=min_time,
+                        help=f"{min_time_help} (default {min_time})")
+    parser.add_argument("--warmup", type=float, default=warmup,
+                        help=f"seconds of warm-up (default {warmup})")
+    parser.add_argument("--filter", default="", help="regular expression on benchmark names")
+    parser.add_argument("--out", default="", help=out_help)
+
+
 def set_thread_environment(threads, blas_threads=None):
     """OPENBLAS_NUM_THREADS (blas_threads, or threads if not given) and OMP_NUM_THREADS.
 
