@@ -30,8 +30,7 @@ target_link_libraries(hyperx-eval PRIVATE hyperx_trainers hyperx_project_options
 
 # hyperx-results: learning curves and tables from a folder of runs (docs/results.md).
 add_executable(hyperx-results results_main.cpp)
-target_link_libraries(hyperx-results PRIVATE hyperx::hyperx hyperx_project_options CLI11::CLI11
-                                             nlohmann_json::nlohmann_json)
+target_link_libraries(hyperx-results PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
 
 # Their tests live in tests/cli/ but are registered here, where the targets exist (the
 # top-level CMakeLists.txt configures tests/ before examples/).

@@ -6,6 +6,7 @@
 //   hyperx-results --runs runs/results --out docs/results > tables.md
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -18,7 +19,6 @@
 #include <CLI/CLI.hpp>
 #include <hyperx/core/error.hpp>
 #include <hyperx/viz/plot.hpp>
-#include <nlohmann/json.hpp>
 
 #include "cli.hpp"
 
@@ -61,7 +61,7 @@ Metrics read_metrics(const fs::path& file) {
 struct Run {
   fs::path dir;
   std::string env, method;
-  long long seed = 0;
+  std::uint64_t seed = 0;
   Metrics metrics;
 };
 
@@ -117,10 +117,10 @@ int main(int argc, char** argv) {
       if (!entry.is_directory() || !fs::exists(cfg) || !fs::exists(csv)) continue;
       Run r;
       r.dir = entry.path();
-      const nlohmann::json j = nlohmann::json::parse(std::ifstream(cfg));
-      r.env = j.at("env");
-      r.method = j.at("method");
-      r.seed = j.at("seed");
+      const hyperx::cli::RunInfo info = hyperx::cli::read_run(entry.path());
+      r.env = info.env;
+      r.method = info.method;
+      r.seed = info.seed;
       r.metrics = read_metrics(csv);
       if (!r.metrics.rows.empty()) runs.push_back(std::move(r));
     }

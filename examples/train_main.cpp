@@ -15,6 +15,7 @@
 #include <CLI/CLI.hpp>
 
 #include <hyperx/core/allocator.hpp>
+#include <hyperx/train/checkpoint.hpp>
 
 #include "cli.hpp"
 
@@ -146,7 +147,7 @@ int main(int argc, char** argv) {
                       (fs::path(resume) / "config.json").string(), "; it cannot be combined with",
                       conflicts);
       const cli::RunInfo run = cli::read_run(resume);
-      detail::require(fs::exists(fs::path(resume) / "checkpoint" / "agent.bin"), "'", resume,
+      detail::require(train::has_checkpoint(fs::path(resume) / "checkpoint"), "'", resume,
                       "' has no checkpoint yet (checkpoint/agent.bin): nothing to resume");
       o.env = run.env;
       o.method = run.method;

@@ -118,7 +118,6 @@ class Agent {
   [[nodiscard]] BonusModel& bonus() { return bonus_; }
   [[nodiscard]] env::VecEnv<Env>& envs() { return venv_; }
   [[nodiscard]] const Env& prototype() const { return prototype_; }
-  [[nodiscard]] const train::PhaseTimes& total_times() const { return total_times_; }
 
   /// Meta-trains until num_frames (or a callback stops it). Callbacks are plain objects with
   /// any of the hooks on_begin(agent), on_iteration(agent, stats) [-> bool: true stops],
@@ -150,10 +149,6 @@ class Agent {
 
   /// One meta-training iteration (public for benchmarks and tests).
   train::IterationStats iterate() {
-    using clock = std::chrono::steady_clock;
-    const auto seconds = [](clock::time_point a, clock::time_point b) {
-      return std::chrono::duration<double>(b - a).count();
-    };
     train::IterationStats st;
     const Index N = config_.run.num_processes, T = config_.run.policy_num_steps;
     auto t0 = clock::now();
@@ -165,7 +160,6 @@ class Agent {
     st.times.vae += seconds(t0, t1);
 
     // 2. The rollout.
-    bonus::BonusBatch<Scalar>& batch = batch_;
     if constexpr (has_bonus) resize_batch(N, T);
     double reward_sum = 0;
     std::vector<Index> ids(static_cast<std::size_t>(N), 0);
@@ -188,13 +182,13 @@ class Agent {
                            env::HasTaskIds<Env> ? ids : std::vector<Index>{});
       if constexpr (has_bonus) {
         const Index c = t * N;
-        batch.prev_states.middleCols(c, N) = prev;
-        batch.actions.middleCols(c, N) = a.actions;
-        batch.rewards.middleCols(c, N) = r;
-        batch.next_states.middleCols(c, N) = next;
-        batch.beliefs.mean.middleCols(c, N) = posterior_.mean;
-        batch.beliefs.logvar.middleCols(c, N) = posterior_.logvar;
-        batch.done.segment(c, N) = s.done;
+        batch_.prev_states.middleCols(c, N) = prev;
+        batch_.actions.middleCols(c, N) = a.actions;
+        batch_.rewards.middleCols(c, N) = r;
+        batch_.next_states.middleCols(c, N) = next;
+        batch_.beliefs.mean.middleCols(c, N) = posterior_.mean;
+        batch_.beliefs.logvar.middleCols(c, N) = posterior_.logvar;
+        batch_.done.segment(c, N) = s.done;
       }
       // Where the meta-episode ended the task changed: the belief restarts at the prior.
       belief_ = posterior_;
@@ -227,7 +221,7 @@ class Agent {
       if (has_bonus && !bonus_fitted_) {
         // Warm-up: score one rollout (this sets the bonus's input and return statistics) and
         // fit the bonus once, as if at the end of training, before the first real update.
-        if constexpr (has_bonus) (void)bonus_.reward(batch, &vae_, update_rng_);
+        if constexpr (has_bonus) (void)bonus_.reward(batch_, &vae_, update_rng_);
         auto t3 = clock::now();
         st.times.bonus += seconds(t2, t3);
         bonus_.update(config_.run.num_frames, &vae_, update_rng_);
@@ -242,7 +236,6 @@ class Agent {
     st.iteration = iteration_;
     st.frames = frames_;
     elapsed_ += st.times.total();
-    total_times_ += st.times;
     return st;
   }
 
@@ -331,6 +324,11 @@ class Agent {
   }
 
  private:
+  using clock = std::chrono::steady_clock;
+  static double seconds(clock::time_point a, clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  }
+
   /// Fills the sizes that come from the environment and ties the shared fields together.
   static train::AgentConfig prepare(train::AgentConfig c, const Env& e) {
     c.validate();
@@ -411,11 +409,7 @@ class Agent {
   }
 
   /// Step 3 of the iteration: bonus, returns, PPO, the VAE, the bonus's own update.
-  void update(train::IterationStats& st, std::chrono::steady_clock::time_point t2) {
-    using clock = std::chrono::steady_clock;
-    const auto seconds = [](clock::time_point a, clock::time_point b) {
-      return std::chrono::duration<double>(b - a).count();
-    };
+  void update(train::IterationStats& st, clock::time_point t2) {
     const auto& p = config_.policy;
     RowVector<Scalar> rewards =
         p.norm_rew_for_policy ? storage_.rewards_normalised : storage_.rewards_raw;
@@ -471,7 +465,6 @@ class Agent {
   Index iteration_ = 0;
   double elapsed_ = 0;
   bool bonus_fitted_ = false;
-  train::PhaseTimes total_times_;
 };
 
 }  // namespace hyperx
