@@ -142,6 +142,13 @@ void trains_a_few_iterations(const train::AgentConfig& c) {
     int updates = 0;
     void on_evaluation(A&, const train::EvalReport& r) { reports.push_back(r); }
     bool on_iteration(A&, const train::IterationStats& st) {
+      // The rollout's diagnostics: normalising divides each step's rewards by a positive scale
+      // that changes little within a rollout, so the mean keeps its sign (0 stays 0: the sparse
+      // point robot); the posterior of an untrained encoder is not the standard normal.
+      EXPECT_EQ((st.reward_normalised > 0) - (st.reward_normalised < 0),
+                (st.reward_raw > 0) - (st.reward_raw < 0));
+      EXPECT_TRUE(std::isfinite(st.belief_mean) && std::isfinite(st.belief_logvar));
+      EXPECT_NE(st.belief_logvar, 0.0);
       if (st.updated) {
         ++updates;
         EXPECT_TRUE(std::isfinite(st.ppo.loss) && std::isfinite(st.vae.total));

@@ -161,7 +161,7 @@ class Agent {
 
     // 2. The rollout.
     if constexpr (has_bonus) resize_batch(N, T);
-    double reward_sum = 0;
+    double reward_sum = 0, normalised_sum = 0, mean_sum = 0, logvar_sum = 0;
     std::vector<Index> ids(static_cast<std::size_t>(N), 0);
     for (Index t = 0; t < T; ++t) {
       const rl::PolicyInput<Scalar> in = inputs(obs_, belief_, tasks_);
@@ -174,10 +174,13 @@ class Agent {
       const Matrix<Scalar> next = s.observations.template cast<Scalar>();
       const Matrix<Scalar> r = s.rewards.template cast<Scalar>();
       reward_sum += s.rewards.sum();
+      normalised_sum += r_norm.sum();
 
       // b_{t+1}: one encoder step from (a_t, s_{t+1}, r_{t+1}); the posterior that has seen
       // the step is what the bonus scores, also where the meta-episode just ended.
       vae_.encoder().step(a.actions, next, r, hidden_, posterior_);
+      mean_sum += double(posterior_.mean.sum());
+      logvar_sum += double(posterior_.logvar.sum());
       vae_.buffer().insert(prev, a.actions, r, next, s.done, s.tasks.template cast<Scalar>(),
                            env::HasTaskIds<Env> ? ids : std::vector<Index>{});
       if constexpr (has_bonus) {
@@ -211,6 +214,10 @@ class Agent {
       frames_ += double(N);
     }
     st.reward_raw = reward_sum / double(N * T);
+    st.reward_normalised = normalised_sum / double(N * T);
+    const double entries = double(N * T * config_.vae.latent_dim);
+    st.belief_mean = mean_sum / entries;
+    st.belief_logvar = logvar_sum / entries;
     auto t2 = clock::now();
     st.times.rollout += seconds(t1, t2);
 

@@ -225,13 +225,17 @@ class JsonLines {
     std::ofstream out(path(), std::ios::app);
     out << "{\"iteration\": " << st.iteration << ", \"frames\": " << num(st.frames)
         << ", \"updated\": " << (st.updated ? "true" : "false")
-        << ", \"train_reward\": " << num(st.reward_raw) << ", \"bonus\": " << num(st.bonus);
+        << ", \"train_reward\": " << num(st.reward_raw)
+        << ", \"train_reward_normalised\": " << num(st.reward_normalised)
+        << ", \"belief_mean\": " << num(st.belief_mean)
+        << ", \"belief_logvar\": " << num(st.belief_logvar) << ", \"bonus\": " << num(st.bonus);
     for (const auto& [name, value] : st.bonus_parts)
       out << ", \"bonus_" << name << "\": " << num(value);
     out << ", \"ppo_value_loss\": " << num(st.ppo.value_loss)
         << ", \"ppo_action_loss\": " << num(st.ppo.action_loss)
         << ", \"ppo_entropy\": " << num(st.ppo.entropy) << ", \"vae_loss\": " << num(st.vae.total)
-        << ", \"rnd_loss\": " << num(st.rnd_loss)
+        << ", \"vae_reward\": " << num(st.vae.reward) << ", \"vae_state\": " << num(st.vae.state)
+        << ", \"vae_kl\": " << num(st.vae.kl) << ", \"rnd_loss\": " << num(st.rnd_loss)
         << ", \"seconds\": {\"rollout\": " << num(st.times.rollout)
         << ", \"bonus\": " << num(st.times.bonus) << ", \"ppo\": " << num(st.times.ppo)
         << ", \"vae\": " << num(st.times.vae) << ", \"rnd\": " << num(st.times.rnd) << "}}\n";

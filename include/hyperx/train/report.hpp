@@ -29,11 +29,14 @@ struct PhaseTimes {
 
 /// One meta-training iteration.
 struct IterationStats {
-  Index iteration = 0;    ///< iterations completed, this one included
-  double frames = 0;      ///< frames after it
-  bool updated = false;   ///< false while precollecting or pre-fitting the RND predictor
-  double reward_raw = 0;  ///< mean environment reward of the rollout
-  double bonus = 0;       ///< mean total bonus of the rollout (after weights and annealing)
+  Index iteration = 0;           ///< iterations completed, this one included
+  double frames = 0;             ///< frames after it
+  bool updated = false;          ///< false while precollecting or pre-fitting the RND predictor
+  double reward_raw = 0;         ///< mean environment reward of the rollout
+  double reward_normalised = 0;  ///< mean of the normalised reward (what PPO sees, bonus aside)
+  double belief_mean = 0;        ///< mean over the rollout of the posterior means' entries
+  double belief_logvar = 0;      ///< mean over the rollout of the posterior log-variances
+  double bonus = 0;              ///< mean total bonus of the rollout (after weights and annealing)
   std::vector<std::pair<std::string, double>> bonus_parts;  ///< mean of each named part
   rl::PpoStats ppo;
   vae::ElboLosses vae;  ///< of the last VAE update
