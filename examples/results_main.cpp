@@ -14,10 +14,13 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 #include <hyperx/core/error.hpp>
+#include <hyperx/train/fields.hpp>
+#include <hyperx/train/presets.hpp>
 #include <hyperx/viz/plot.hpp>
 
 #include "cli.hpp"
@@ -61,6 +64,8 @@ Metrics read_metrics(const fs::path& file) {
 struct Run {
   fs::path dir;
   std::string env, method;
+  std::string label;  ///< the method, and the fields that tell it from its other runs
+  std::vector<hyperx::train::FieldInfo> fields;
   std::uint64_t seed = 0;
   Metrics metrics;
 };
@@ -76,9 +81,35 @@ std::string count(double v) {
   char buf[32];
   if (v >= 1e6)
     std::snprintf(buf, sizeof buf, "%.3gM", v / 1e6);
-  else
+  else if (v >= 1e3)
     std::snprintf(buf, sizeof buf, "%.0fk", v / 1e3);
+  else
+    std::snprintf(buf, sizeof buf, "%.0f", v);
   return buf;
+}
+
+/// Labels each run with its method, followed by the fields (other than the budget) that differ
+/// between runs of the same environment and method and that this run set away from the preset:
+/// `hyperx` beside `hyperx rew_loss_coeff=0.01`. Such variants are drawn and listed apart.
+void label_variants(std::vector<Run>& runs) {
+  namespace train = hyperx::train;
+  std::map<std::pair<std::string, std::string>, std::vector<Run*>> groups;
+  for (Run& r : runs) groups[{r.env, r.method}].push_back(&r);
+  for (auto& [key, group] : groups) {
+    const std::vector<train::FieldInfo> preset =
+        train::describe(hyperx::presets::by_name(key.first));
+    for (Run* r : group) {
+      std::string label = key.second;
+      for (std::size_t i = 0; i < r->fields.size() && i < preset.size(); ++i) {
+        const train::FieldInfo& f = r->fields[i];
+        if (f.name == "num_frames" || f.value == preset[i].value) continue;
+        bool varies = false;
+        for (const Run* o : group) varies = varies || o->fields[i].value != f.value;
+        if (varies) label += " " + f.name + "=" + f.value;
+      }
+      r->label = label;
+    }
+  }
 }
 
 /// The columns to report besides frames and wall time: returns per episode, success, strategy.
@@ -109,6 +140,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "where the learning-curve pictures go");
   app.add_option("--last", last_n, "table cells average the last N evaluations (default 3)")
       ->check(CLI::PositiveNumber);
+  std::vector<std::string> peaks;
+  app.add_option("--peak", peaks,
+                 "metrics.csv columns whose largest value over all evaluations (and the frames "
+                 "where it occurred) get a column of their own, e.g. climbed_first");
   CLI11_PARSE(app, argc, argv);
   try {
     std::vector<Run> runs;
@@ -120,13 +155,15 @@ int main(int argc, char** argv) {
       const hyperx::cli::RunInfo info = hyperx::cli::read_run(entry.path());
       r.env = info.env;
       r.method = info.method;
+      r.fields = hyperx::train::describe(info.config);
       r.seed = info.seed;
       r.metrics = read_metrics(csv);
       if (!r.metrics.rows.empty()) runs.push_back(std::move(r));
     }
     hyperx::detail::require(!runs.empty(), "no runs with metrics below '", runs_dir, "'");
+    label_variants(runs);
     std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) {
-      return std::tie(a.env, a.method, a.seed) < std::tie(b.env, b.method, b.seed);
+      return std::tie(a.env, a.label, a.seed) < std::tie(b.env, b.label, b.seed);
     });
     fs::create_directories(out_dir);
     std::map<std::string, std::vector<const Run*>> by_env;
@@ -135,7 +172,7 @@ int main(int argc, char** argv) {
     for (const auto& [env, list] : by_env) {
       // Learning curve: the meta-episode return, mean and min..max over seeds, per method.
       std::map<std::string, std::vector<const Run*>> by_method;
-      for (const Run* r : list) by_method[r->method].push_back(r);
+      for (const Run* r : list) by_method[r->label].push_back(r);
       hyperx::viz::LinePlot plot;
       plot.title = env + ": meta-episode return, mean and min-max over seeds";
       plot.x_label = "frames";
@@ -160,11 +197,15 @@ int main(int argc, char** argv) {
       // The table: one row per run; metrics averaged over its last N evaluations (one evaluation
       // of 16 tasks is noisy), frames and wall time of the last.
       const std::vector<std::string> cols = reported(list.front()->metrics);
+      std::vector<std::string> peak_cols;
+      for (const auto& p : peaks)
+        if (list.front()->metrics.column(p) >= 0) peak_cols.push_back(p);
       std::cout << "### " << env << "\n\n![learning curves](" << png.filename().string()
                 << ")\n\n| method | seed | frames | wall time | evaluations |";
       for (const auto& c : cols) std::cout << ' ' << c << " |";
+      for (const auto& c : peak_cols) std::cout << " peak " << c << " (at frames) |";
       std::cout << "\n|---|---|---|---|---|";
-      for (std::size_t i = 0; i < cols.size(); ++i) std::cout << "---|";
+      for (std::size_t i = 0; i < cols.size() + peak_cols.size(); ++i) std::cout << "---|";
       std::cout << '\n';
       for (const Run* r : list) {
         const auto& m = r->metrics;
@@ -180,10 +221,18 @@ int main(int argc, char** argv) {
           for (std::size_t i = v.size() - k; i < v.size(); ++i) sum += v[i];
           return sum / double(k);
         };
-        std::cout << "| " << r->method << " | " << r->seed << " | " << count(cell("frames"))
-                  << " | " << fixed(cell("wall_time") / 60, 1) << " min | " << m.rows.size()
-                  << " |";
+        std::cout << "| " << r->label << " | " << r->seed << " | " << count(cell("frames")) << " | "
+                  << fixed(cell("wall_time") / 60, 1) << " min | " << m.rows.size() << " |";
         for (const auto& c : cols) std::cout << ' ' << fixed(recent(c)) << " |";
+        // The best single evaluation: a strategy found once and then lost shows here only.
+        const std::vector<double> frames = m.series("frames");
+        for (const auto& c : peak_cols) {
+          const std::vector<double> v = m.series(c);
+          std::size_t best = 0;
+          for (std::size_t i = 1; i < v.size(); ++i)
+            if (v[i] > v[best] || std::isnan(v[best])) best = i;
+          std::cout << ' ' << fixed(v[best]) << " (" << count(frames[best]) << ") |";
+        }
         std::cout << '\n';
       }
       std::cout << '\n';

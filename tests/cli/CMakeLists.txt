@@ -1,4 +1,5 @@
-# hyperx-train and hyperx-eval end to end: kill and resume, bad input, --list. Added by
+# hyperx-train, hyperx-eval and hyperx-results end to end: kill and resume, bad input, --list,
+# the results tables. Added by
 # examples/CMakeLists.txt, which defines the programs (tests/ is configured before examples/).
 find_program(HYPERX_BASH bash)
 if(NOT HYPERX_BASH)
@@ -6,15 +7,16 @@ if(NOT HYPERX_BASH)
   return()
 endif()
 
-# cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> <case>
+# cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> <case> <hyperx-results>
 function(hyperx_cli_test name case)
   add_test(NAME ${name}
     COMMAND ${HYPERX_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh
       $<TARGET_FILE:hyperx-train> $<TARGET_FILE:hyperx-eval>
-      ${CMAKE_CURRENT_BINARY_DIR}/${name} ${case})
+      ${CMAKE_CURRENT_BINARY_DIR}/${name} ${case} $<TARGET_FILE:hyperx-results>)
   set_tests_properties(${name} PROPERTIES LABELS "cli" TIMEOUT 60)
 endfunction()
 
 hyperx_cli_test(cli_train_kill_resume kill_resume)
 hyperx_cli_test(cli_bad_input bad_input)
 hyperx_cli_test(cli_list list)
+hyperx_cli_test(cli_results results)

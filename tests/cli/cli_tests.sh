@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# Tests of the hyperx-train and hyperx-eval programs (registered with CTest by
+# Tests of the hyperx-train, hyperx-eval and hyperx-results programs (registered with CTest by
 # examples/CMakeLists.txt).
 #
-#   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> kill_resume|bad_input|list
+#   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> kill_resume|bad_input|list|results
+#                <hyperx-results>
 set -euo pipefail
 
 TRAIN=$1
 EVAL=$2
 WORK=$3
 CASE=$4
+RESULTS=${5:-}
 
 fail() {
   echo "FAIL: $*" >&2
@@ -206,6 +208,33 @@ list)
     grep -q -- "$word" <<<"$help" || fail "--help does not mention '$word'"
   done
   "$EVAL" --help | grep -q -- "--render" || fail "hyperx-eval --help does not mention --render"
+  echo "PASS"
+  ;;
+
+results)
+  # Two seeds of HyperX and one run that changed one more field of the preset: the variant is
+  # its own group in the curves and the table (the fields all runs changed are not named);
+  # --peak adds the best evaluation with its frames, and ignores a column no run has.
+  R=$WORK/runs
+  rm -rf "$WORK"
+  mkdir -p "$R"
+  for run in "hyperx 1" "hyperx 2" "hyperx 1 rew_loss_coeff=0.5"; do
+    read -r method seed set <<<"$run"
+    "$TRAIN" --env treasure_mountain --method "$method" --frames 2000 --seed "$seed" \
+      --out "$R/${method}_${seed}${set:+_v}" --set "${TINY[@]}" ${set:+"$set"} >/dev/null ||
+      fail "training $run exited with $?"
+  done
+  out=$("$RESULTS" --runs "$R" --out "$WORK/pictures" --peak climbed_first --peak no_such) ||
+    fail "hyperx-results exited with $?"
+  grep -q "^| method | seed | frames | wall time | evaluations | return_ep1 |" <<<"$out" ||
+    fail "no table header in: $out"
+  grep -q "| steps_to_treasure | peak climbed_first (at frames) |$" <<<"$out" ||
+    fail "no peak column in: $out"
+  [[ $(grep -c "^| hyperx | [12] | 2k |" <<<"$out") == 2 ]] || fail "not two hyperx rows in: $out"
+  grep -q "^| hyperx rew_loss_coeff=0.5 | 1 | 2k |" <<<"$out" || fail "no variant row in: $out"
+  grep -Eq "\| [0-9.]+ \([0-9.]+k?\) \|$" <<<"$out" || fail "no peak cell in: $out"
+  [[ -s $WORK/pictures/treasure_mountain_learning_curves.png ]] || fail "no learning curves"
+  expect_error 2 "no runs with metrics" "$RESULTS" --runs "$WORK/pictures" --out "$WORK/p2"
   echo "PASS"
   ;;
 
