@@ -28,6 +28,11 @@ target_link_libraries(hyperx-train PRIVATE hyperx_trainers hyperx_project_option
 add_executable(hyperx-eval eval_main.cpp)
 target_link_libraries(hyperx-eval PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
 
+# hyperx-probe: a trained Treasure Mountain HyperX agent's bonuses on scripted climb and circle
+# paths (docs/results.md).
+add_executable(hyperx-probe probe_main.cpp)
+target_link_libraries(hyperx-probe PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
+
 # hyperx-results: learning curves and tables from a folder of runs (docs/results.md).
 add_executable(hyperx-results results_main.cpp)
 target_link_libraries(hyperx-results PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
