@@ -7,12 +7,17 @@
 #
 # Budgets (frames per run) can be set from the environment; the defaults fit about an hour on
 # 2 cores. The paper's budgets: TM_FRAMES=8e7 GRID_FRAMES=1e8 PR_FRAMES=5e7.
+# Lines may carry a fifth field, a `--set key=value` for a variant with one of the authors'
+# code values where the seed's table differs (docs/training.md); its directory name ends in
+# `_<key><value>`. ONLY restricts the table to a comma-separated list of <env>_<method> names, e.g.
+# `SEEDS="4 5 6" ONLY=treasure_mountain_hyperx,treasure_mountain_varibad` adds seeds there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TRAIN=${TRAIN:-./build/release/examples/hyperx-train}
 ROOT=${ROOT:-runs/results}
 JOBS=${JOBS:-2}
 SEEDS=${SEEDS:-"1 2 3"}
+ONLY=${ONLY:-}
 TM_FRAMES=${TM_FRAMES:-1e7}
 TM_ABLATION_FRAMES=${TM_ABLATION_FRAMES:-3e6}
 GRID_FRAMES=${GRID_FRAMES:-3e6}
@@ -33,6 +38,10 @@ runs() {
     echo "treasure_mountain varibad $TM_FRAMES $s"
     echo "treasure_mountain hyperx_hyper_only $TM_ABLATION_FRAMES $s"
     echo "treasure_mountain hyperx_error_only $TM_ABLATION_FRAMES $s"
+    echo "treasure_mountain varibad_state_novelty $TM_ABLATION_FRAMES $s"
+    # The authors' Treasure Mountain HyperX file weights the reward loss 0.01 (the seed: 1.0).
+    echo "treasure_mountain hyperx $TM_FRAMES $s rew_loss_coeff=0.01"
+    echo "treasure_mountain hyperx_error_only $TM_ABLATION_FRAMES $s rew_loss_coeff=0.01"
     echo "gridworld hyperx $GRID_FRAMES $s"
     echo "gridworld varibad $GRID_FRAMES $s"
     echo "point_robot hyperx $PR_FRAMES $s"
@@ -41,8 +50,12 @@ runs() {
 }
 
 one() {
-  local env=$1 method=$2 frames=$3 seed=$4
-  local dir="$ROOT/${env}_${method}_s${seed}"
+  local env=$1 method=$2 frames=$3 seed=$4 set=${5:-}
+  local dir="$ROOT/${env}_${method}_s${seed}" extra=()
+  if [ -n "$set" ]; then
+    dir="$ROOT/${env}_${method}_${set//=/}_s${seed}"
+    extra=(--set "$set")
+  fi
   if [ -f "$dir/finished" ]; then echo "skip $dir (finished)"; return 0; fi
   mkdir -p "$ROOT"
   local status=0
@@ -52,7 +65,7 @@ one() {
   else
     echo "start $dir ($frames frames)"
     "$TRAIN" --env "$env" --method "$method" --frames "$frames" --seed "$seed" --out "$dir" \
-      --overwrite > "$dir.log" 2>&1 || status=$?
+      "${extra[@]}" --overwrite > "$dir.log" 2>&1 || status=$?
   fi
   # A stopped or failed run keeps its checkpoint and is resumed by the next call.
   if [ "$status" -ne 0 ]; then echo "stopped $dir (exit $status; see $dir.log)"; return 0; fi
@@ -62,4 +75,14 @@ one() {
 export -f one
 export TRAIN ROOT
 
-runs | xargs -P "$JOBS" -L 1 bash -c 'one "$@"' _
+# Keeps the lines whose <env>_<method> is in ONLY (all lines when ONLY is empty).
+selected() {
+  if [ -z "$ONLY" ]; then cat; return; fi
+  local env method frames seed set name
+  while read -r env method frames seed set; do
+    name="${env}_${method}${set:+_${set//=/}}"
+    case ",$ONLY," in *",$name,"*) echo "$env $method $frames $seed $set" ;; esac
+  done
+}
+
+runs | selected | xargs -P "$JOBS" -L 1 bash -c 'one "$@"' _
