@@ -81,7 +81,8 @@ selected() {
   local env method frames seed set name
   while read -r env method frames seed set; do
     name="${env}_${method}${set:+_${set//=/}}"
-    case ",$ONLY," in *",$name,"*) echo "$env $method $frames $seed $set" ;; esac
+    # No trailing blank: xargs -L would join the next line to it.
+    case ",$ONLY," in *",$name,"*) echo "$env $method $frames $seed${set:+ $set}" ;; esac
   done
 }
 
