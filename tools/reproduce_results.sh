@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Reruns the table of docs/results.md: HyperX and VariBAD on the three navigation
-# environments and the two Treasure Mountain ablations, 3 seeds each, JOBS runs at a time.
+# environments and the Treasure Mountain ablations, 3 seeds each, JOBS runs at a time.
 # Each run lives in runs/results/<env>_<method>_s<seed>/. Interrupted runs resume from their
 # checkpoint (bit-exactly); finished runs are skipped, so the script can be rerun at any time.
-# Then `hyperx-results --runs runs/results --out docs/results` draws the curves and tables.
+# Then `hyperx-results --runs runs/results --out docs/results --peak climbed_first` draws the
+# curves and tables.
 #
-# Budgets (frames per run) can be set from the environment; the defaults fit about an hour on
-# 2 cores. The paper's budgets: TM_FRAMES=8e7 GRID_FRAMES=1e8 PR_FRAMES=5e7.
+# Budgets (frames per run) can be set from the environment; with the defaults, 3 seeds take about
+# 1.5 hours on 2 cores (seeds 4 and 5 of the two 1e7 Treasure Mountain lines: 20 minutes
+# more). The paper's budgets: TM_FRAMES=8e7 GRID_FRAMES=1e8 PR_FRAMES=5e7.
 # Lines may carry a fifth field, a `--set key=value` for a variant with one of the authors'
 # code values where the seed's table differs (docs/training.md); its directory name ends in
 # `_<key><value>`. ONLY restricts the table to a comma-separated list of <env>_<method> names, e.g.
