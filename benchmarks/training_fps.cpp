@@ -1,4 +1,5 @@
-// Frames per second of the whole meta-training loop at each preset, HyperX and VariBAD: one
+// Frames per second of the whole meta-training loop at each preset, HyperX and VariBAD (and the
+// baselines RL2 and Humplik et al. on Treasure Mountain): one
 // benchmark iteration is one agent iteration (num_processes x policy_num_steps frames: the
 // rollout with one encoder step per env step, the bonuses, PPO, the VAE and RND updates).
 // Agents are warmed up past precollect_len and the bonus fit first, so every timed iteration
@@ -49,6 +50,14 @@ HYPERX_TRAINING_BENCHMARK(treasure_mountain_hyperx, HyperXAgent<env::TreasureMou
                           presets::treasure_mountain);
 HYPERX_TRAINING_BENCHMARK(treasure_mountain_varibad, VariBadAgent<env::TreasureMountain>,
                           presets::treasure_mountain);
+train::AgentConfig treasure_mountain_rl2() { return presets::by_name("treasure_mountain", "rl2"); }
+train::AgentConfig treasure_mountain_humplik() {
+  return presets::by_name("treasure_mountain", "humplik");
+}
+HYPERX_TRAINING_BENCHMARK(treasure_mountain_rl2, Rl2Agent<env::TreasureMountain>,
+                          treasure_mountain_rl2);
+HYPERX_TRAINING_BENCHMARK(treasure_mountain_humplik, HumplikAgent<env::TreasureMountain>,
+                          treasure_mountain_humplik);
 HYPERX_TRAINING_BENCHMARK(gridworld_hyperx, HyperXAgent<env::MultiStageGridWorld>,
                           presets::gridworld);
 HYPERX_TRAINING_BENCHMARK(gridworld_varibad, VariBadAgent<env::MultiStageGridWorld>,

@@ -2,6 +2,21 @@
 add_executable(hyperx-rollout-pictures rollout_pictures.cpp)
 target_link_libraries(hyperx-rollout-pictures PRIVATE hyperx::hyperx hyperx_project_options)
 
+# hyperx-custom-belief-model: a belief model written outside the library, inside the Agent
+# with the HyperX bonuses (docs/extending.md). Header-only too; its test trains a few iterations.
+add_executable(hyperx-custom-belief-model custom_belief_model.cpp)
+target_link_libraries(hyperx-custom-belief-model PRIVATE hyperx::hyperx hyperx_project_options)
+if(HYPERX_BUILD_TESTS)
+  # 1200 frames = 6 iterations of 4 x 50 steps: precollect and fit the bonus, then 5 updates.
+  # PASS_REGULAR_EXPRESSION makes CTest ignore the exit code, so sh adds a last line only
+  # when the program exits 0 and the expression asks for it too.
+  add_test(NAME example.custom_belief_model
+    COMMAND sh -c "\"$0\" --frames 1200 && echo 'exit status 0'"
+      $<TARGET_FILE:hyperx-custom-belief-model>)
+  set_tests_properties(example.custom_belief_model PROPERTIES LABELS "example" TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "updates: [1-9][0-9]*\n.*exit status 0")
+endif()
+
 # hyperx-train and hyperx-eval: the command-line trainer and evaluator. The agent templates
 # compile slowly, so each environment's five methods get their own translation unit, built once
 # into hyperx_trainers and linked by both programs.

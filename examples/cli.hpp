@@ -30,6 +30,11 @@ inline const std::vector<Choice>& methods() {
       {"hyperx_error_only", "ablation: the VAE-error bonus only (ErrorOnlyAgent)"},
       {"varibad_state_novelty",
        "VariBAD + a novelty bonus on the state only (VariBadStateNoveltyAgent)"},
+      {"rl2",
+       "RL2: a GRU policy core trained by the PPO loss through time (Rl2Agent, presets::rl2)"},
+      {"humplik",
+       "Humplik et al. 2019: the belief learned by predicting the true task (HumplikAgent, "
+       "presets::humplik)"},
   };
   return m;
 }

@@ -97,7 +97,7 @@ void label_variants(std::vector<Run>& runs) {
   for (Run& r : runs) groups[{r.env, r.method}].push_back(&r);
   for (auto& [key, group] : groups) {
     const std::vector<train::FieldInfo> preset =
-        train::describe(hyperx::presets::by_name(key.first));
+        train::describe(hyperx::presets::by_name(key.first, key.second));
     for (Run* r : group) {
       std::string label = key.second;
       for (std::size_t i = 0; i < r->fields.size() && i < preset.size(); ++i) {

@@ -111,8 +111,8 @@ RunInfo read_run(const fs::path& dir) {
   } catch (const json::exception& e) {
     throw Error("'" + file.string() + "': " + e.what());
   }
-  r.config = presets::by_name(r.env);
   check_method(r.method);
+  r.config = presets::by_name(r.env, r.method);
   apply_object(r.config, need("config"), file);
   return r;
 }

@@ -160,8 +160,8 @@ int main(int argc, char** argv) {
       o.env = env;
       o.method = method;
       o.seed = seed;
-      o.config = presets::by_name(env);
       cli::check_method(method);
+      o.config = presets::by_name(env, method);
       if (!config_file.empty()) cli::apply_json_config(o.config, config_file);
       for (const std::string& kv : sets) train::set_field(o.config, kv);
       if (!frames.empty()) train::set_field(o.config, "num_frames", frames);

@@ -362,6 +362,8 @@ int run_on(const Options& o) {
   if (o.method == "hyperx_hyper_only") return drive<HyperStateOnlyAgent<Env>>(o);
   if (o.method == "hyperx_error_only") return drive<ErrorOnlyAgent<Env>>(o);
   if (o.method == "varibad_state_novelty") return drive<VariBadStateNoveltyAgent<Env>>(o);
+  if (o.method == "rl2") return drive<Rl2Agent<Env>>(o);
+  if (o.method == "humplik") return drive<HumplikAgent<Env>>(o);
   check_method(o.method);  // throws, listing the names
   return 2;
 }

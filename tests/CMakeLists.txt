@@ -51,14 +51,18 @@ hyperx_add_test(hyperx_rl_learning_tests rl/test_ppo_learning.cpp LABELS slow)
 hyperx_add_test(hyperx_bonus_tests bonus/test_bonus.cpp bonus/test_rnd_fixture.cpp)
 target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 
-# agent: configuration by name, compositions, determinism, checkpoints and resume, metrics.
-hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp)
+# agent: configuration by name, compositions, determinism, checkpoints and resume, metrics;
+# the baselines (RL2, Humplik et al.) and their gradients.
+hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp)
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
   set(fixture_sources nn/test_torch_fixtures.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vae/test_vae_fixture.cpp)
     list(APPEND fixture_sources vae/test_vae_fixture.cpp)
+  endif()
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rl2/test_rl2_fixture.cpp)
+    list(APPEND fixture_sources rl2/test_rl2_fixture.cpp)
   endif()
   hyperx_add_test(hyperx_fixture_tests ${fixture_sources})
   target_link_libraries(hyperx_fixture_tests PRIVATE nlohmann_json::nlohmann_json)
@@ -74,6 +78,51 @@ add_test(NAME install_and_consume
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
 set_tests_properties(install_and_consume PROPERTIES LABELS "install" TIMEOUT 600)
+
+# concepts/: an Agent whose belief model, bonus, optimizer or environment lacks one member fails
+# to compile with the concept's one sentence naming it. Each case builds concepts/
+# incomplete_types.cpp with -DHYPERX_CASE=<case> (a target outside `all`); the test passes if
+# the build output holds the sentence. `control`, with every member, must build. One compiler
+# at a time: each case is a whole agent.hpp translation unit.
+# hyperx_concept_case(<case> [<regex of the expected sentence>])
+function(hyperx_concept_case case)
+  set(target hyperx_concept_${case})
+  add_library(${target} OBJECT EXCLUDE_FROM_ALL concepts/incomplete_types.cpp)
+  target_link_libraries(${target} PRIVATE hyperx::hyperx hyperx_project_options)
+  target_compile_definitions(${target} PRIVATE HYPERX_CASE=${case})
+  add_test(NAME concept.${case}
+    COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --config $<CONFIG> --target ${target})
+  set_tests_properties(concept.${case} PROPERTIES
+    LABELS "concepts" RESOURCE_LOCK concept_builds TIMEOUT 600)
+  if(ARGC GREATER 1)
+    set_tests_properties(concept.${case} PROPERTIES PASS_REGULAR_EXPRESSION "${ARGV1}")
+  endif()
+endfunction()
+
+# Compiled, never run: no optimisation (a source option comes after the targets' -O3).
+set_source_files_properties(concepts/incomplete_types.cpp PROPERTIES
+  COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU,Clang>:-O0>)
+hyperx_concept_case(control)
+hyperx_concept_case(belief_model_without_step
+  [[hyperx::Agent: the belief model needs `void step\(actions, states, rewards, Matrix<S>& hidden, vae::Belief<S>& out\) const`]])
+hyperx_concept_case(belief_model_without_observe
+  [[hyperx::Agent: the belief model needs `void observe\(prev_states, actions, rewards, next_states, done, tasks, task_ids\)`]])
+hyperx_concept_case(belief_model_without_serialize
+  [[hyperx::Agent: the belief model needs `template <class Archive> void serialize\(Archive&\)` \(checkpoints\)]])
+hyperx_concept_case(bonus_without_part_names
+  [[hyperx::Agent: the bonus needs `static std::vector<std::string> part_names\(\)` \(the names of the parts reward\(\) reports, in order\)]])
+hyperx_concept_case(bonus_without_update
+  [[hyperx::Agent: the bonus needs `void update\(double frames, Model\*, Rng&\)`]])
+hyperx_concept_case(optimizer_without_set_learning_rate
+  [[hyperx::Agent: the optimizer needs `double learning_rate\(\) const` and `void set_learning_rate\(double\)`]])
+hyperx_concept_case(optimizer_without_serialize
+  [[hyperx::Agent: the optimizer needs `template <class Archive> void serialize\(Archive&\)` \(checkpoints\)]])
+hyperx_concept_case(environment_without_serialize
+  [[hyperx::Environment: needs `template <class Archive> void serialize\(Archive&\)` saving the task and the episode's state \(checkpoints\)]])
+hyperx_concept_case(environment_without_reset
+  [[hyperx::Environment: needs `Vector<double> reset\(\)` returning the first observation]])
+hyperx_concept_case(environment_discrete_with_int_action
+  [[hyperx::Environment: a Discrete action space needs `using Action = Index`]])
 
 # cli/: hyperx-train and hyperx-eval end to end (kill and resume, bad input, --list). They are
 # registered by examples/CMakeLists.txt, which defines the programs and is configured after this.

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Reruns the table of docs/results.md: HyperX and VariBAD on the three navigation
-# environments and the Treasure Mountain ablations, 3 seeds each, JOBS runs at a time.
+# environments, the Treasure Mountain ablations and baselines (RL2, Humplik et al.), 3 seeds
+# each, JOBS runs at a time.
 # Each run lives in runs/results/<env>_<method>_s<seed>/. Interrupted runs resume from their
 # checkpoint (bit-exactly); finished runs are skipped, so the script can be rerun at any time.
 # Then `hyperx-results --runs runs/results --out docs/results --peak climbed_first` draws the
@@ -41,6 +42,9 @@ runs() {
     echo "treasure_mountain hyperx_hyper_only $TM_ABLATION_FRAMES $s"
     echo "treasure_mountain hyperx_error_only $TM_ABLATION_FRAMES $s"
     echo "treasure_mountain varibad_state_novelty $TM_ABLATION_FRAMES $s"
+    # The baselines (the paper: both walk the circle).
+    echo "treasure_mountain rl2 $TM_FRAMES $s"
+    echo "treasure_mountain humplik $TM_FRAMES $s"
     # The authors' Treasure Mountain HyperX file weights the reward loss 0.01 (the seed: 1.0).
     echo "treasure_mountain hyperx $TM_FRAMES $s rew_loss_coeff=0.01"
     echo "treasure_mountain hyperx_error_only $TM_ABLATION_FRAMES $s rew_loss_coeff=0.01"

@@ -9,6 +9,7 @@
 #include "hyperx/bonus/hyperx.hpp"
 #include "hyperx/env.hpp"
 #include "hyperx/optim/adam.hpp"
+#include "hyperx/rl2/rl2.hpp"
 #include "hyperx/train/agent.hpp"
 #include "hyperx/train/callbacks.hpp"
 #include "hyperx/train/checkpoint.hpp"
@@ -40,5 +41,15 @@ using ErrorOnlyAgent =
 template <class Env, class Scalar = float>
 using VariBadStateNoveltyAgent =
     Agent<vae::VariBad<Scalar>, bonus::VariBadStateNovelty<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// RL2: a recurrent policy whose GRU core reads (a, s', r) and is trained by the PPO loss only,
+/// back-propagated through time over the rollout (configure with presets::rl2).
+template <class Env, class Scalar = float>
+using Rl2Agent = Agent<rl2::Rl2<Scalar>, bonus::None<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// Humplik et al. (2019): the belief learned by predicting the true task during meta-training.
+/// The VariBAD agent with a task decoder only (configure with presets::humplik).
+template <class Env, class Scalar = float>
+using HumplikAgent = VariBadAgent<Env, Scalar>;
 
 }  // namespace hyperx

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <hyperx/bonus.hpp>
+#include <hyperx/vae/varibad.hpp>
 
 #include "support/gradcheck.hpp"
 
@@ -10,7 +11,7 @@ namespace hyperx::bonus {
 namespace {
 
 using Mat = Matrix<float>;
-vae::VariBad<float>* const no_model = nullptr;  // the wrappers under test need no belief model
+NoBeliefModel* const no_model = nullptr;  // the wrappers under test need no belief model
 
 BonusConfig small_config() {
   BonusConfig c;
@@ -93,11 +94,18 @@ struct RewardAsBonus {
   static constexpr const char* name = "reward";
   RewardAsBonus(const BonusConfig&, const BonusDims&, std::uint64_t) {}
   static double weight(const BonusConfig&) { return 2.0; }
-  BonusValue<float> reward(const BonusBatch<float>& b, vae::VariBad<float>*, Rng&) {
+  static std::vector<std::string> part_names() { return {"reward_raw"}; }
+  template <class Model>
+  BonusValue<float> reward(const BonusBatch<float>& b, Model*, Rng&) {
     return {RowVector<float>(b.rewards), {{"reward_raw", RowVector<float>(b.rewards)}}};
   }
   int updates = 0;
-  void update(double, vae::VariBad<float>*, Rng&) { ++updates; }
+  template <class Model>
+  void update(double, Model*, Rng&) {
+    ++updates;
+  }
+  template <class Archive>
+  void serialize(Archive&) {}
 };
 
 BonusBatch<float> batch_of(const std::vector<float>& r, const std::vector<double>& done,
@@ -167,6 +175,67 @@ TEST(Sum, EqualsTheSumOfItsPartsAndReportsEach) {
   EXPECT_EQ(v.parts.size(), 3u);  // reward_raw, reward_raw, reward
 }
 
+TEST(Compose, CombinatorsNestAndNameTheirPartsInTheOrderRewardReportsThem) {
+  BonusConfig c;
+  using Nested = Annealed<Normalised<Sum<RewardAsBonus, Normalised<RewardAsBonus>>>>;
+  static_assert(BonusModel<Nested, float>);
+  Nested nested(c, {1, 1, 1}, 0);
+  Sum<RewardAsBonus, Normalised<RewardAsBonus>> sum(c, {1, 1, 1}, 0);
+  Rng rng(3);
+  const auto b = batch_of({1, 2, 3, 4}, {0, 0, 1, 0}, 1);
+  const BonusValue<float> v = nested.reward(b, no_model, rng);
+  std::vector<std::string> names;
+  for (const auto& p : v.parts) names.push_back(p.first);
+  EXPECT_EQ(names, Nested::part_names());
+  EXPECT_EQ(names, (std::vector<std::string>{"reward_raw", "reward_raw", "reward", "normalised",
+                                             "annealed_total"}));
+  // A Sum has no weight of its own: the outer normalisation weighs it 1, so the total is the
+  // sum divided by the std of its own discounted return.
+  const BonusValue<float> inner = sum.reward(b, no_model, rng);
+  Normalised<Sum<RewardAsBonus, Normalised<RewardAsBonus>>> by_hand(c, {1, 1, 1}, 0);
+  const BonusValue<float> n = by_hand.reward(b, no_model, rng);
+  const double scale = 1.0 / std::sqrt(by_hand.return_statistics().var()(0) + 1e-8);
+  for (Index j = 0; j < 4; ++j) {
+    EXPECT_NEAR(n.total(j), inner.total(j) * scale, 1e-5);
+    EXPECT_FLOAT_EQ(v.total(j), n.total(j));  // annealing weight 1 before any update
+  }
+}
+
+/// A belief model of its own that is not VariBAD: it scores a transition by its squared reward.
+struct SquaredRewardModel {
+  int calls = 0;
+  RowVector<float> reconstruction_error(const vae::Belief<float>&, const Mat&, const Mat&,
+                                        const Mat& rewards, const Mat&) {
+    ++calls;
+    return rewards.array().square().matrix();
+  }
+};
+
+TEST(VaeError, AnyModelThatScoresTransitionsCarriesTheErrorBonus) {
+  static_assert(ScoresTransitions<SquaredRewardModel, float>);
+  static_assert(!ReplaysHyperStates<SquaredRewardModel, float>);
+  SquaredRewardModel model;
+  VaeError<float> error(BonusConfig{}, {1, 2, 1}, 0);
+  Rng rng(4);
+  const auto b = batch_of({1, -2, 3}, {0, 0, 0}, 1);
+  const BonusValue<float> v = error.reward(b, &model, rng);
+  EXPECT_EQ(model.calls, 1);
+  EXPECT_FLOAT_EQ(v.total(1), 4.0f);
+  EXPECT_EQ(v.parts.front().first, "vae_error_raw");
+  // A novelty bonus beside it trains from its ring: the model replays nothing.
+  BonusConfig c = small_config();
+  c.rpf_batch_size = 4;
+  HyperStateNovelty<float> novelty(c, {1, 2, 1}, 7);
+  BonusBatch<float> nb = b;
+  nb.next_states = uniform(1, 3, -1, 1, rng);
+  nb.beliefs = {uniform(1, 3, -1, 1, rng), uniform(1, 3, -1, 1, rng)};
+  novelty.reward(nb, &model, rng);
+  EXPECT_EQ(novelty.seen().size(), 3);
+  const Vector<float> p0 = novelty.rnd().predictor_parameters().values();
+  novelty.update(0, &model, rng);
+  EXPECT_NE(novelty.rnd().predictor_parameters().values(), p0);
+}
+
 TEST(HyperStateNovelty, RewardsHyperStatesAndTrainsFromTheBeliefModelsBuffer) {
   vae::VaeConfig vc;
   vc.state_dim = 2;
@@ -200,6 +269,7 @@ TEST(HyperStateNovelty, RewardsHyperStatesAndTrainsFromTheBeliefModelsBuffer) {
   for (const auto& p : v.parts) names.push_back(p.first);
   EXPECT_EQ(names, (std::vector<std::string>{"hyperstate_raw", "hyperstate", "vae_error_raw",
                                              "vae_error", "annealed_total"}));
+  EXPECT_EQ(names, HyperX<float>::part_names());  // the metrics' columns come from one place
   const Vector<float> before = hx.inner().part<0>().inner().rnd().predictor_parameters().values();
   hx.update(100, &model, rng);
   EXPECT_NE(hx.inner().part<0>().inner().rnd().predictor_parameters().values(), before);

@@ -17,6 +17,7 @@ function(hyperx_cli_test name case)
 endfunction()
 
 hyperx_cli_test(cli_train_kill_resume kill_resume)
+hyperx_cli_test(cli_baselines baselines)
 hyperx_cli_test(cli_bad_input bad_input)
 hyperx_cli_test(cli_list list)
 hyperx_cli_test(cli_results results)

@@ -2,8 +2,8 @@
 # Tests of the hyperx-train, hyperx-eval and hyperx-results programs (registered with CTest by
 # examples/CMakeLists.txt).
 #
-#   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> kill_resume|bad_input|list|results
-#                <hyperx-results>
+#   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
+#                kill_resume|baselines|bad_input|list|results <hyperx-results>
 set -euo pipefail
 
 TRAIN=$1
@@ -156,6 +156,57 @@ kill_resume)
   echo "PASS"
   ;;
 
+baselines)
+  # RL2 and Humplik et al.: a run folder as every method writes it, stopped by SIGTERM and
+  # resumed to the same metrics as the uninterrupted run; their fields checked by name.
+  mkdir -p "$WORK"
+  SMALL=(num_processes=4 policy_num_steps=50 eval_interval=2 save_interval=2 eval_tasks=3
+    policy_layers=[16] latent_dim=3 encoder_gru_hidden_size=8 task_decoder_layers=[8]
+    vae_batch_num_trajs=4 size_vae_buffer=20 ppo_num_minibatch=2 precollect_len=0)
+  for method in rl2 humplik; do
+    A=$WORK/$method.A
+    B=$WORK/$method.B
+    rm -rf "$A" "$B"
+    "$TRAIN" --env treasure_mountain --method $method --frames 2000 --seed 5 \
+      --set "${SMALL[@]}" --out "$A" >"$WORK/$method.A.log"
+    grep -q "^done: 2000 frames" "$WORK/$method.A.log" ||
+      fail "$method run A did not finish: $(cat "$WORK/$method.A.log")"
+    for f in config.json metrics.csv iterations.jsonl learning_curve.png checkpoint/agent.bin \
+      rollouts/task0.svg; do
+      [[ -s $A/$f ]] || fail "$method: $A/$f is missing or empty"
+    done
+    grep -q "\"method\": \"$method\"" "$A/config.json" || fail "$method: config.json lacks the method"
+    "$TRAIN" --env treasure_mountain --method $method --frames 2000 --seed 5 \
+      --set "${SMALL[@]}" --out "$B" >"$WORK/$method.B1.log" &
+    pid=$!
+    for _ in $(seq 4000); do
+      [[ $(rows "$B/metrics.csv") -ge 1 ]] && break
+      sleep 0.005
+    done
+    kill -TERM $pid 2>/dev/null || fail "$method run B ended before it could be stopped"
+    status=0
+    wait $pid || status=$?
+    [[ $status == 143 ]] || fail "$method run B exited with $status, expected 143"
+    "$TRAIN" --resume "$B" >"$WORK/$method.B2.log"
+    grep -q "resuming $method on treasure_mountain" "$WORK/$method.B2.log" ||
+      fail "$method: no resume line: $(cat "$WORK/$method.B2.log")"
+    diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$B/metrics.csv") ||
+      fail "$method: metrics.csv of the stopped and resumed run differs"
+    "$EVAL" --run "$A" --tasks 3 >"$WORK/$method.eval.log" || fail "$method: hyperx-eval failed"
+    expect_error 2 "latent_dim" "$TRAIN" --method $method --frames 400 --set latent_dim=0 \
+      --out "$WORK/$method.bad"
+    expect_error 2 "encoder_gru_hidden_size" "$TRAIN" --method $method --frames 400 \
+      --set encoder_gru_hidden_size=-3 --out "$WORK/$method.bad"
+  done
+  grep -q '"add_nonlinearity_to_latent": true' "$WORK/rl2.A/config.json" ||
+    fail "the rl2 run's config.json does not record its latent nonlinearity"
+  grep -q '"pass_state_to_policy": false' "$WORK/rl2.A/config.json" ||
+    fail "the rl2 run's policy reads the state"
+  grep -q '"decode_task": true' "$WORK/humplik.A/config.json" || fail "humplik decodes no task"
+  expect_error 2 "add_nonlinearity_to_latent" "$TRAIN" --method varibad --frames 400 \
+    --set add_nonlinearity_to_latent=true --out "$WORK/varibad.bad"
+  echo "ok: rl2 and humplik train, stop, resume bit-exactly and reject bad fields"
+  ;;
 bad_input)
   D=$WORK/bad
   rm -rf "$D"

@@ -5,7 +5,8 @@
 #include <utility>
 #include <vector>
 
-#include "hyperx/vae/varibad.hpp"
+#include "hyperx/core/types.hpp"
+#include "hyperx/vae/belief.hpp"
 
 namespace hyperx::bonus {
 

@@ -1,5 +1,7 @@
 // Composing bonuses by type: Normalised<B>, Sum<B...>, Annealed<B>, None, and the BonusModel
-// concept the agent is written against.
+// concept the agent is written against. Combinators nest freely (Normalised<Sum<...>>,
+// Annealed<Normalised<...>>); every bonus names the parts it reports in one static
+// part_names(), the metrics' bonus columns.
 #pragma once
 
 #include <cmath>
@@ -8,46 +10,86 @@
 #include <string>
 #include <tuple>
 #include <utility>
+#include <vector>
 
+#include "hyperx/bonus/belief_model.hpp"
 #include "hyperx/bonus/bonus_batch.hpp"
 #include "hyperx/bonus/config.hpp"
+#include "hyperx/core/archive.hpp"
 #include "hyperx/core/running_mean_std.hpp"
 
 namespace hyperx::bonus {
 
-/// A reward bonus over rollout batches: built from (config, dims, seed); `reward` gives the
-/// bonus of every step with its parts; `update(frames, model, rng)` trains or anneals it.
-template <class B, class Scalar>
+/// A reward bonus over rollout batches, for a belief model of type Model: built from
+/// (config, dims, seed); `reward(batch, model, rng)` gives the bonus of every step with its
+/// parts, in the order of the static `part_names()`; `update(frames, model, rng)` trains or
+/// anneals it; `serialize` saves and restores its state (checkpoints).
+template <class B, class Scalar, class Model = NoBeliefModel>
 concept BonusModel =
     std::constructible_from<B, const BonusConfig&, const BonusDims&, std::uint64_t> &&
-    requires(B b, const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng& rng) {
+    requires(B b, const BonusBatch<Scalar>& batch, Model* model, Rng& rng, ArchiveWriter& w,
+             ArchiveReader& r) {
   { b.reward(batch, model, rng) } -> std::same_as<BonusValue<Scalar>>;
   b.update(1.0, model, rng);
+  { B::part_names() } -> std::same_as<std::vector<std::string>>;
+  b.serialize(w);
+  b.serialize(r);
 };
+
+namespace compose_detail {
+
+/// A bonus's weight in the config where it has one (Inner::weight), else 1.
+template <class B>
+double weight(const BonusConfig& c) {
+  if constexpr (requires { B::weight(c); })
+    return B::weight(c);
+  else
+    return 1.0;
+}
+
+/// The name of a normalised bonus's part: the inner bonus's name where it has one.
+template <class B>
+std::string normalised_label() {
+  if constexpr (requires { B::name; })
+    return B::name;
+  else
+    return "normalised";
+}
+
+inline std::vector<std::string> append(std::vector<std::string> v, std::string name) {
+  v.push_back(std::move(name));
+  return v;
+}
+
+}  // namespace compose_detail
 
 /// No bonus (VariBAD).
 template <class Scalar>
 class None {
  public:
   None(const BonusConfig&, const BonusDims&, std::uint64_t) {}
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>*, Rng&) {
+  template <class Model>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model*, Rng&) {
     return {RowVector<Scalar>::Zero(batch.size()), {}};
   }
-  void update(double, vae::VariBad<Scalar>*, Rng&) {}
+  template <class Model>
+  void update(double, Model*, Rng&) {}
+  static std::vector<std::string> part_names() { return {}; }
   /// Stateless: saves nothing.
   template <class Archive>
   void serialize(Archive&) {}
 };
 
 /// b / sqrt(var(R_b) + 1e-8), clipped at intrinsic_rew_clip_rewards, times the inner bonus's
-/// weight, where R_b is the bonus's own discounted return per environment (gamma; restarted
-/// where a meta-episode ends) and var its running variance over environments and steps.
+/// weight (1 for an inner bonus without one, such as a Sum), where R_b is the bonus's own
+/// discounted return per environment (gamma; restarted where a meta-episode ends) and var its
+/// running variance over environments and steps.
 template <class Inner>
 class Normalised {
  public:
   Normalised(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
       : inner_(c, d, seed),
-        weight_(Inner::weight(c)),
+        weight_(compose_detail::weight<Inner>(c)),
         gamma_(c.gamma),
         clip_(c.intrinsic_rew_clip_rewards),
         ret_(Vector<double>::Zero(d.num_envs)),
@@ -57,10 +99,12 @@ class Normalised {
 
   [[nodiscard]] Inner& inner() { return inner_; }
   [[nodiscard]] const RunningMeanStd& return_statistics() const { return rms_; }
+  static std::vector<std::string> part_names() {
+    return compose_detail::append(Inner::part_names(), compose_detail::normalised_label<Inner>());
+  }
 
-  template <class Scalar>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model,
-                            Rng& rng) {
+  template <class Scalar, class Model>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
     BonusValue<Scalar> v = inner_.reward(batch, model, rng);
     const Index N = ret_.size();
     detail::require(batch.size() % N == 0 && batch.done.size() == batch.size(),
@@ -77,13 +121,13 @@ class Normalised {
     RowVector<Scalar> out = v.total * scale;
     if (clip_) out = out.cwiseMax(Scalar(-*clip_)).cwiseMin(Scalar(*clip_));
     out *= Scalar(weight_);
-    v.parts.emplace_back(Inner::name, out);
+    v.parts.emplace_back(compose_detail::normalised_label<Inner>(), out);
     v.total = out;
     return v;
   }
 
-  template <class Scalar>
-  void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
+  template <class Model>
+  void update(double frames, Model* model, Rng& rng) {
     inner_.update(frames, model, rng);
   }
 
@@ -117,10 +161,18 @@ class Sum {
   [[nodiscard]] auto& part() {
     return std::get<I>(parts_);
   }
+  static std::vector<std::string> part_names() {
+    std::vector<std::string> v;
+    (
+        [&] {
+          for (auto& n : Bs::part_names()) v.push_back(n);
+        }(),
+        ...);
+    return v;
+  }
 
-  template <class Scalar>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model,
-                            Rng& rng) {
+  template <class Scalar, class Model>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
     BonusValue<Scalar> out{RowVector<Scalar>::Zero(batch.size()), {}};
     std::apply(
         [&](auto&... b) {
@@ -136,8 +188,8 @@ class Sum {
     return out;
   }
 
-  template <class Scalar>
-  void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
+  template <class Model>
+  void update(double frames, Model* model, Rng& rng) {
     std::apply([&](auto&... b) { (b.update(frames, model, rng), ...); }, parts_);
   }
 
@@ -163,6 +215,8 @@ class Sum {
 template <class Inner>
 class Annealed {
  public:
+  static constexpr const char* label = "annealed_total";
+
   Annealed(const BonusConfig& c, const BonusDims& d, std::uint64_t seed)
       : inner_(c, d, seed),
         anneal_(c.anneal_exploration_bonus_weights),
@@ -170,18 +224,20 @@ class Annealed {
 
   [[nodiscard]] Inner& inner() { return inner_; }
   [[nodiscard]] double weight() const { return weight_; }
+  static std::vector<std::string> part_names() {
+    return compose_detail::append(Inner::part_names(), label);
+  }
 
-  template <class Scalar>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model,
-                            Rng& rng) {
+  template <class Scalar, class Model>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
     BonusValue<Scalar> v = inner_.reward(batch, model, rng);
     v.total *= Scalar(weight_);
-    v.parts.emplace_back("annealed_total", v.total);
+    v.parts.emplace_back(label, v.total);
     return v;
   }
 
-  template <class Scalar>
-  void update(double frames, vae::VariBad<Scalar>* model, Rng& rng) {
+  template <class Model>
+  void update(double frames, Model* model, Rng& rng) {
     if (anneal_) weight_ = std::max(0.0, 1.0 - frames / num_frames_);
     inner_.update(frames, model, rng);
   }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "hyperx/bonus/belief_model.hpp"
 #include "hyperx/bonus/bonus_batch.hpp"
 #include "hyperx/bonus/hyper_state_buffer.hpp"
 #include "hyperx/bonus/rnd.hpp"
@@ -15,11 +16,12 @@ enum class NoveltyOf { HyperState, State, Belief };
 
 /// r(s+) from an RndEnsemble on (s restricted to state_expl_idx, b), on s, or on b.
 ///
-/// The predictor trains every rpf_update_frequency calls of `update`. With a belief model, on
-/// hyper-states from its trajectory buffer with the beliefs recomputed by the current encoder,
-/// as the reference does: floor(sqrt(batch)) steps from each of floor(batch / floor(sqrt(batch)))
-/// trajectories (11 x 11 = 121 for 128). Without one (beliefs from an oracle), on rpf_batch_size
-/// hyper-states drawn uniformly from a ring of the last size_rpf_buffer ones seen.
+/// The predictor trains every rpf_update_frequency calls of `update`. With a belief model that
+/// replays hyper-states (ReplaysHyperStates), on hyper-states from its trajectory buffer with
+/// the beliefs recomputed by the current encoder, as the reference does: floor(sqrt(batch))
+/// steps from each of floor(batch / floor(sqrt(batch))) trajectories (11 x 11 = 121 for 128).
+/// Otherwise (no model, beliefs from an oracle, or a model without a buffer such as RL2), on
+/// rpf_batch_size hyper-states drawn uniformly from a ring of the last size_rpf_buffer seen.
 template <class Scalar, NoveltyOf What>
 class Novelty {
  public:
@@ -43,16 +45,18 @@ class Novelty {
                                          : c.weight_exploration_bonus_belief;
   }
   [[nodiscard]] RndEnsemble<Scalar>& rnd() { return rnd_; }
+  static std::vector<std::string> part_names() { return {raw_label()}; }
 
   /// The raw bonus of every hyper-state of the batch; updates the input normalisation first
   /// (the reference does so with every rollout).
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng&) {
+  template <class Model>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng&) {
     const Matrix<Scalar> beliefs = batch.belief_vectors();
     const InputParts<Scalar> x = parts(batch.next_states, beliefs);
     rnd_.update_normalisation(x);
-    // Without a belief model the predictor trains on the hyper-states seen; with one it trains
-    // on the model's buffer (re-encoded), so keeping them would only cost memory.
-    if (!model) {
+    // Without a replaying model the predictor trains on the hyper-states seen; with one it
+    // trains on the model's buffer (re-encoded), so keeping them would only cost memory.
+    if (!replays(model)) {
       if (belief_dim_ > 0)
         seen_.add(batch.next_states, beliefs);
       else
@@ -60,44 +64,28 @@ class Novelty {
     }
     BonusValue<Scalar> v;
     v.total = rnd_.bonus(x);
-    v.parts.emplace_back(std::string(name) + "_raw", v.total);
+    v.parts.emplace_back(raw_label(), v.total);
     return v;
   }
 
   /// One predictor step every rpf_update_frequency calls (the class comment says on what); a
   /// call that fails does not count.
-  void update(double, vae::VariBad<Scalar>* model, Rng& rng) {
+  template <class Model>
+  void update(double, Model* model, Rng& rng) {
     if (calls_ % config_.rpf_update_frequency != 0) {
       ++calls_;
       return;
     }
-    if (!model) {
+    Matrix<Scalar> s, bel;
+    if (replays(model)) {
+      if constexpr (ReplaysHyperStates<Model, Scalar>) {
+        const Index per_traj = std::max<Index>(1, Index(std::sqrt(double(config_.rpf_batch_size))));
+        const Index trajs = std::max<Index>(1, config_.rpf_batch_size / per_traj);
+        model->replay_hyper_states(trajs, per_traj, rng, s, bel);
+      }
+    } else {
       detail::require(seen_.size() > 0, "Novelty(", name, ")::update: no hyper-states seen yet");
-      Matrix<Scalar> s, bel;
       seen_.sample(config_.rpf_batch_size, rng, s, bel);
-      last_loss_ = rnd_.update(parts(s, bel));
-      ++calls_;
-      return;
-    }
-    const Index per_traj = std::max<Index>(1, Index(std::sqrt(double(config_.rpf_batch_size))));
-    const Index trajs = std::max<Index>(1, config_.rpf_batch_size / per_traj);
-    const auto batch = model->buffer().sample(trajs, rng);
-    const Index B = batch.batch();
-    vae::EncoderCache<Scalar> cache;
-    vae::Belief<Scalar> q;
-    model->encoder().encode(batch.actions, batch.next_obs, batch.rewards, B, cache, q);
-    const Index L = q.mean.rows();
-    std::vector<Index> steps;  // (t, b) column of s_{t+1}; its belief is b_{t+1}
-    for (Index b = 0; b < B; ++b) {
-      const Index len = batch.lengths[std::size_t(b)];
-      if (len == 0) continue;
-      for (Index k = 0; k < per_traj; ++k)
-        steps.push_back(Index(rng.below(std::uint64_t(len))) * B + b);
-    }
-    Matrix<Scalar> s(batch.next_obs.rows(), Index(steps.size())), bel(2 * L, Index(steps.size()));
-    for (std::size_t j = 0; j < steps.size(); ++j) {
-      s.col(Index(j)) = batch.next_obs.col(steps[j]);
-      bel.col(Index(j)) << q.mean.col(steps[j] + B), q.logvar.col(steps[j] + B);
     }
     last_loss_ = rnd_.update(parts(s, bel));
     ++calls_;
@@ -117,6 +105,16 @@ class Novelty {
   }
 
  private:
+  static std::string raw_label() { return std::string(name) + "_raw"; }
+  /// Whether the predictor trains on hyper-states replayed by `model`.
+  template <class Model>
+  static bool replays(const Model* model) {
+    if constexpr (ReplaysHyperStates<Model, Scalar>)
+      return model != nullptr;
+    else
+      return false;
+  }
+
   static std::vector<Index> state_indices(const BonusConfig& c, const BonusDims& d) {
     std::vector<Index> idx;
     if (c.state_expl_idx && !c.state_expl_idx->empty()) {
@@ -160,8 +158,9 @@ using StateNovelty = Novelty<Scalar, NoveltyOf::State>;
 template <class Scalar>
 using BeliefNovelty = Novelty<Scalar, NoveltyOf::Belief>;
 
-/// The HyperX error bonus: the VAE's reconstruction loss of each step's transition given the
-/// posterior that has just seen it (vae::VariBad::reconstruction_error).
+/// The HyperX error bonus: the belief model's reconstruction loss of each step's transition
+/// given the posterior that has just seen it. Any model that ScoresTransitions carries it
+/// (vae::VariBad::reconstruction_error).
 template <class Scalar>
 class VaeError {
  public:
@@ -170,19 +169,29 @@ class VaeError {
   [[nodiscard]] static double weight(const BonusConfig& c) {
     return c.weight_exploration_bonus_vae_error;
   }
+  static std::vector<std::string> part_names() { return {raw_label()}; }
 
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, vae::VariBad<Scalar>* model, Rng&) {
+  template <class Model>
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng&) {
+    static_assert(ScoresTransitions<Model, Scalar>,
+                  "bonus::VaeError: the belief model must score transitions "
+                  "(RowVector<Scalar> reconstruction_error(belief, prev_states, actions, "
+                  "rewards, next_states); see bonus/belief_model.hpp)");
     detail::require(model != nullptr, "VaeError::reward: needs the belief model");
     BonusValue<Scalar> v;
     v.total = model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions,
                                           batch.rewards, batch.next_states);
-    v.parts.emplace_back("vae_error_raw", v.total);
+    v.parts.emplace_back(raw_label(), v.total);
     return v;
   }
-  void update(double, vae::VariBad<Scalar>*, Rng&) {}  // trained with the VAE itself
+  template <class Model>
+  void update(double, Model*, Rng&) {}  // trained with the belief model itself
   /// Stateless: saves nothing (the belief model is saved on its own).
   template <class Archive>
   void serialize(Archive&) {}
+
+ private:
+  static std::string raw_label() { return std::string(name) + "_raw"; }
 };
 
 }  // namespace hyperx::bonus

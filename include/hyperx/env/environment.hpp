@@ -3,7 +3,9 @@
 
 #include <concepts>
 #include <optional>
+#include <utility>
 
+#include "hyperx/core/archive.hpp"
 #include "hyperx/core/rng.hpp"
 #include "hyperx/core/types.hpp"
 #include "hyperx/env/spaces.hpp"
@@ -43,9 +45,12 @@ concept ActionSpace = std::same_as<S, Box> || std::same_as<S, Discrete>;
 ///   step(action)         StepResult; Box actions outside the bounds are clipped
 ///   truncates_at_horizon whether the horizon end is a time-limit truncation ("bad
 ///                        transition" for proper time limits), as gym's TimeLimit reports it
+///   serialize(Archive&)  saves and restores the task and the episode's state (checkpoints)
+/// and copyable: the vector runner keeps one copy per process.
 template <class E>
-concept Environment = requires(E e, const E ce, Rng& rng, const Vector<double>& task,
-                               const typename E::Action& action) {
+concept Environment = std::copy_constructible<E> &&
+    requires(E e, const E ce, Rng& rng, const Vector<double>& task,
+             const typename E::Action& action, ArchiveWriter& w, ArchiveReader& r) {
   typename E::Action;
   { ce.observation_space() } -> std::convertible_to<Box>;
   { ce.action_space() } -> ActionSpace;
@@ -57,6 +62,8 @@ concept Environment = requires(E e, const E ce, Rng& rng, const Vector<double>& 
   { e.reset() } -> std::convertible_to<Vector<double>>;
   { e.step(action) } -> std::same_as<StepResult>;
   { E::truncates_at_horizon } -> std::convertible_to<bool>;
+  e.serialize(w);
+  e.serialize(r);
 };
 
 /// Optional: a finite task set with ids (for task-id decoders and coverage tests).
@@ -125,6 +132,27 @@ constexpr bool check_environment() {
         { E::truncates_at_horizon } -> std::convertible_to<bool>;
       },
       "hyperx::Environment: needs `static constexpr bool truncates_at_horizon`");
+  static_assert(std::copy_constructible<E>,
+                "hyperx::Environment: must be copyable (the vector runner copies the prototype "
+                "into every process)");
+  static_assert(
+      requires(E e, ArchiveWriter & w, ArchiveReader & r) {
+        e.serialize(w);
+        e.serialize(r);
+      },
+      "hyperx::Environment: needs `template <class Archive> void serialize(Archive&)` saving "
+      "the task and the episode's state (checkpoints)");
+  if constexpr (requires(const E ce) {
+                  typename E::Action;
+                  ce.action_space();
+                }) {
+    using Space = decltype(std::declval<const E&>().action_space());
+    static_assert(!std::same_as<Space, Discrete> || std::same_as<typename E::Action, Index>,
+                  "hyperx::Environment: a Discrete action space needs `using Action = Index`");
+    static_assert(!std::same_as<Space, Box> || std::same_as<typename E::Action, Vector<double>>,
+                  "hyperx::Environment: a Box action space needs `using Action = "
+                  "Vector<double>`");
+  }
   return true;
 }
 

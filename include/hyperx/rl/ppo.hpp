@@ -3,7 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
+#include <type_traits>
+#include <vector>
 
 #include "hyperx/nn/loss.hpp"
 #include "hyperx/optim/adam.hpp"
@@ -107,16 +108,25 @@ struct PpoLoss {
   }
 };
 
+/// An encoder trained through the RL loss (RL2): before every minibatch step it recomputes the
+/// policy's latent input of the whole rollout (latent dim x T N, the storage's column order)
+/// with its current parameters; after the policy's backward pass it takes dL/d(latent input)
+/// of the minibatch's columns back through time into itself and steps its own optimizer.
+template <class E, class Scalar>
+concept LatentEncoder = requires(E e, Matrix<Scalar>& latent, const std::vector<Index>& cols,
+                                 const Matrix<Scalar>& dlatent) {
+  e.encode_rollout(latent);
+  e.backward_rollout(cols, dlatent);
+};
+
+/// The encoder argument of a PPO update that trains no encoder.
+struct NoLatentEncoder {};
+
 /// PPO over a policy's parameters with any first-order optimizer (Options with lr, and eps
 /// when it has one); Adam as the reference by default.
 template <class Scalar, class Optimizer = optim::Adam<Scalar>>
 class Ppo {
  public:
-  /// Called once per minibatch step with the minibatch's sample columns and dL/d(latent input)
-  /// (latent dim x m), before the policy's optimiser step: how an encoder trained through the
-  /// RL loss (RL2) receives its gradient.
-  using LatentGradientHook = std::function<void(const std::vector<Index>&, const Matrix<Scalar>&)>;
-
   Ppo(ActorCritic<Scalar>& policy, const PpoConfig& config)
       : policy_(policy),
         config_((config.validate(), config)),
@@ -131,9 +141,23 @@ class Ppo {
   /// advantages, updates the policy's input normalisers, recomputes the old log-probs with
   /// them (as the reference does), then num_epochs x num_minibatch clipped steps with Adam and
   /// the gradient norm clipped at max_grad_norm.
-  PpoStats update(RolloutStorage<Scalar>& storage, Rng& rng, const LatentGradientHook& hook = {}) {
+  PpoStats update(RolloutStorage<Scalar>& storage, Rng& rng) {
+    return update(storage, rng, static_cast<NoLatentEncoder*>(nullptr));
+  }
+
+  /// The same, training `encoder` through the loss as well (rl::LatentEncoder): the latent
+  /// input of every minibatch is recomputed by the encoder's current parameters, as the
+  /// reference's recompute_embeddings does after every step.
+  template <class Encoder>
+  PpoStats update(RolloutStorage<Scalar>& storage, Rng& rng, Encoder* encoder) {
+    constexpr bool trains_encoder = LatentEncoder<Encoder, Scalar>;
+    static_assert(trains_encoder || std::is_same_v<Encoder, NoLatentEncoder>,
+                  "Ppo::update: the encoder must be an rl::LatentEncoder (encode_rollout, "
+                  "backward_rollout)");
+    if constexpr (trains_encoder)
+      detail::require(encoder != nullptr, "Ppo::update: the encoder is null");
     const Index n = storage.num_steps() * storage.num_envs();
-    const PolicyInput<Scalar> inputs = storage.acted_inputs();
+    PolicyInput<Scalar> inputs = storage.acted_inputs();
     // A = R - V, normalised by its mean and (unbiased) std + 1e-5.
     RowVector<Scalar> adv = storage.returns.head(n) - storage.values.head(n);
     const Scalar mean = adv.mean();
@@ -151,6 +175,11 @@ class Ppo {
     auto& arena = policy_.parameters();
     for (Index e = 0; e < config_.num_epochs; ++e) {
       for (const std::vector<Index>& mb : storage.minibatches(config_.num_minibatch, rng)) {
+        if constexpr (trains_encoder) {
+          encoder->encode_rollout(inputs.latent);
+          detail::require(inputs.latent.cols() == n, "Ppo::update: the encoder gave ",
+                          inputs.latent.cols(), " latent columns for a rollout of ", n);
+        }
         const PolicyInput<Scalar> in = inputs.select(mb);
         const Matrix<Scalar> act = gather(storage.actions, mb);
         const auto ev = policy_.evaluate(in, act, cache);
@@ -160,8 +189,8 @@ class Ppo {
         arena.zero_grad();
         PolicyInput<Scalar> dinput;
         policy_.backward(act, loss.dvalue, loss.dlogp, loss.dentropy, cache,
-                         hook ? &dinput : nullptr);
-        if (hook) hook(mb, dinput.latent);
+                         trains_encoder ? &dinput : nullptr);
+        if constexpr (trains_encoder) encoder->backward_rollout(mb, dinput.latent);
         stats.grad_norm +=
             double(optim::clip_grad_norm(arena.grads(), config_.max_grad_norm)) / double(steps);
         adam_.step(arena.values(), arena.grads());

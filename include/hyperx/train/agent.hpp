@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "hyperx/bonus/bonus_batch.hpp"
+#include "hyperx/bonus/compose.hpp"
 #include "hyperx/env/reward_normaliser.hpp"
 #include "hyperx/env/vec_env.hpp"
 #include "hyperx/rl/actor_critic.hpp"
@@ -51,7 +52,10 @@ struct AgentOptions {
 
 /// Agent<Encoder, BonusModel, Optimizer, Env>: trains a policy pi(a | s, b) on the hyper-state
 /// (state s, belief b) with PPO, the belief model on the trajectories it collects, and adds
-/// the bonus to the rewards during meta-training. One iteration (ALGORITHM.md):
+/// the bonus to the rewards during meta-training. Encoder is any train::BeliefEncoder
+/// (vae::VariBad for VariBAD, HyperX and Humplik et al.; rl2::Rl2, which PPO trains through
+/// the policy loss because it is an rl::LatentEncoder); Optimizer trains the policy (each
+/// belief model names its own). One iteration (docs/architecture.md):
 ///   1. re-encode the running trajectories with the current encoder;
 ///   2. policy_num_steps steps of all N environments: act, step, one encoder step, store in
 ///      the rollout storage, the VAE buffer and the bonus batch; reset where a meta-episode
@@ -70,6 +74,8 @@ class Agent {
   using bonus_type = BonusModel;
   using env_type = Env;
   static constexpr bool has_bonus = !std::is_same_v<BonusModel, bonus::None<Scalar>>;
+  /// Whether the belief model learns from the policy loss (RL2) rather than on its own.
+  static constexpr bool trains_through_policy = rl::LatentEncoder<Encoder, Scalar>;
 
   /// Builds every part from `config` (validated; an invalid field throws hyperx::Error naming
   /// it) and `seed`; `prototype` is the environment copied into every process.
@@ -97,8 +103,8 @@ class Agent {
         update_rng_(Rng(seed).stream(5)) {
     obs_ = venv_.reset();
     tasks_ = venv_.tasks();
-    belief_ = vae_.encoder().prior(config_.run.num_processes);
-    hidden_ = Matrix<Scalar>::Zero(vae_.encoder().hidden_size(), config_.run.num_processes);
+    belief_ = vae_.prior(config_.run.num_processes);
+    hidden_ = Matrix<Scalar>::Zero(vae_.hidden_size(), config_.run.num_processes);
     storage_.set_initial_inputs(inputs(obs_, belief_, tasks_));
   }
 
@@ -178,11 +184,11 @@ class Agent {
 
       // b_{t+1}: one encoder step from (a_t, s_{t+1}, r_{t+1}); the posterior that has seen
       // the step is what the bonus scores, also where the meta-episode just ended.
-      vae_.encoder().step(a.actions, next, r, hidden_, posterior_);
+      vae_.step(a.actions, next, r, hidden_, posterior_);
       mean_sum += double(posterior_.mean.sum());
       logvar_sum += double(posterior_.logvar.sum());
-      vae_.buffer().insert(prev, a.actions, r, next, s.done, s.tasks.template cast<Scalar>(),
-                           env::HasTaskIds<Env> ? ids : std::vector<Index>{});
+      vae_.observe(prev, a.actions, r, next, s.done, s.tasks.template cast<Scalar>(),
+                   env::HasTaskIds<Env> ? ids : std::vector<Index>{});
       if constexpr (has_bonus) {
         const Index c = t * N;
         batch_.prev_states.middleCols(c, N) = prev;
@@ -196,8 +202,8 @@ class Agent {
       // Where the meta-episode ended the task changed: the belief restarts at the prior.
       belief_ = posterior_;
       if (s.done.any()) {
-        vae::RnnEncoder<Scalar>::reset_where(hidden_, s.done);
-        const vae::Belief<Scalar> prior = vae_.encoder().prior(1);
+        vae_.reset_hidden(hidden_, s.done);
+        const vae::Belief<Scalar> prior = vae_.prior(1);
         for (Index i = 0; i < N; ++i)
           if (s.done(i) != 0) {
             belief_.mean.col(i) = prior.mean.col(0);
@@ -222,8 +228,7 @@ class Agent {
     st.times.rollout += seconds(t1, t2);
 
     // 3. The updates, once enough data is collected.
-    const bool collecting =
-        vae_.buffer().size() == 0 || double(config_.run.precollect_len) > frames_;
+    const bool collecting = !vae_.ready() || double(config_.run.precollect_len) > frames_;
     if (!collecting) {
       if (has_bonus && !bonus_fitted_) {
         // Warm-up: score one rollout (this sets the bonus's input and return statistics) and
@@ -256,8 +261,8 @@ class Agent {
     Rng rng(seed);
     Matrix<double> obs = envs.reset();
     Matrix<double> task = envs.tasks();
-    vae::Belief<Scalar> belief = vae_.encoder().prior(tasks), post;
-    Matrix<Scalar> hidden = Matrix<Scalar>::Zero(vae_.encoder().hidden_size(), tasks);
+    vae::Belief<Scalar> belief = vae_.prior(tasks), post;
+    Matrix<Scalar> hidden = Matrix<Scalar>::Zero(vae_.hidden_size(), tasks);
     train::EvalReport rep;
     rep.frames = frames_;
     rep.iteration = iteration_;
@@ -275,8 +280,8 @@ class Agent {
     for (Index step = 0; step < envs.horizon(); ++step) {
       const auto a = policy_.act(inputs(obs, belief, task), rng, /*deterministic=*/true);
       const env::VecStep s = envs.step(a.env_actions.template cast<double>());
-      vae_.encoder().step(a.actions, s.observations.template cast<Scalar>(),
-                          s.rewards.template cast<Scalar>(), hidden, post);
+      vae_.step(a.actions, s.observations.template cast<Scalar>(),
+                s.rewards.template cast<Scalar>(), hidden, post);
       belief = post;
       for (Index j = 0; j < tasks; ++j) {
         const Index e = std::min(episode[std::size_t(j)], k - 1);
@@ -352,6 +357,11 @@ class Agent {
     if constexpr (env::HasTaskIds<Env>) c.vae.num_tasks = e.num_tasks();
     c.vae.squash_actions = c.policy.norm_actions_post_sampling;
     c.vae.validate();
+    if constexpr (trains_through_policy)
+      detail::require(c.policy.pass_latent_to_policy,
+                      "pass_latent_to_policy: a belief model trained through the policy loss "
+                      "(rl2) needs the policy to read its latent; got false");
+    c.vae.encoder_max_grad_norm = c.ppo.max_grad_norm;
     c.bonus.gamma = c.policy.policy_gamma;
     c.bonus.num_frames = c.run.num_frames;
     const double per_iteration = double(c.run.num_processes * c.run.policy_num_steps);
@@ -434,7 +444,10 @@ class Agent {
     const RowVector<Scalar> next_value = policy_.value(inputs(obs_, belief_, tasks_));
     storage_.compute_returns(next_value, rewards, Scalar(p.policy_gamma), Scalar(p.policy_tau),
                              p.use_proper_time_limits);
-    st.ppo = ppo_.update(storage_, update_rng_);
+    if constexpr (trains_through_policy)
+      st.ppo = ppo_.update(storage_, update_rng_, &vae_);
+    else
+      st.ppo = ppo_.update(storage_, update_rng_);
     auto t4 = clock::now();
     st.times.ppo += seconds(t3, t4);
 

@@ -21,43 +21,6 @@
 
 namespace hyperx::train {
 
-/// The names of the parts a bonus type reports, in order (the metrics' bonus columns).
-template <class B>
-struct BonusPartNames {
-  static std::vector<std::string> get() {
-    if constexpr (requires { B::name; }) return {std::string(B::name) + "_raw"};
-    return {};
-  }
-};
-template <class I>
-struct BonusPartNames<bonus::Normalised<I>> {
-  static std::vector<std::string> get() {
-    auto v = BonusPartNames<I>::get();
-    v.emplace_back(I::name);
-    return v;
-  }
-};
-template <class I>
-struct BonusPartNames<bonus::Annealed<I>> {
-  static std::vector<std::string> get() {
-    auto v = BonusPartNames<I>::get();
-    v.emplace_back("annealed_total");
-    return v;
-  }
-};
-template <class... Bs>
-struct BonusPartNames<bonus::Sum<Bs...>> {
-  static std::vector<std::string> get() {
-    std::vector<std::string> v;
-    (
-        [&] {
-          for (auto& n : BonusPartNames<Bs>::get()) v.push_back(n);
-        }(),
-        ...);
-    return v;
-  }
-};
-
 /// Counts for people: 950, 12.5k, 2.00M.
 inline std::string compact_count(double v) {
   char buf[32];
@@ -135,7 +98,7 @@ class CsvLog {
   template <class Agent>
   void on_begin(Agent& agent) {
     std::filesystem::create_directories(dir_);
-    parts_ = BonusPartNames<typename Agent::bonus_type>::get();
+    parts_ = Agent::bonus_type::part_names();
     if (agent.iteration() > 0 && std::filesystem::exists(path())) {
       callbacks_detail::truncate_log(path(), agent.iteration(), true);
       header_written_ = true;

@@ -71,6 +71,8 @@ void visit_fields(Config& c, Visitor&& v) {
   v("encoder_layers_after_gru", e.encoder_layers_after_gru, "ReLU layers after the GRU");
   v("latent_dim", e.latent_dim, "size of the latent task variable m");
   v("tbptt_stepsize", e.tbptt_stepsize, "truncated BPTT window of the VAE (none: full)");
+  v("add_nonlinearity_to_latent", e.add_nonlinearity_to_latent,
+    "ReLU on the latent heads (rl2 only)");
   v("decode_reward", e.decode_reward, "reward decoder p(r | s, a, s', m)");
   v("decode_state", e.decode_state, "state decoder p(s' | s, a, m)");
   v("decode_task", e.decode_task, "task decoder p(task | m)");
@@ -92,7 +94,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v("vae_subsample_decodes", e.vae_subsample_decodes, "decodes drawn per ELBO term (none: all)");
   v("kl_over_trajectories", e.kl_over_trajectories, "sum (reference) or mean of the KL terms");
   v("task_loss_over_trajectories", e.task_loss_over_trajectories, "sum or mean of task terms");
-  v("lr_vae", e.lr_vae, "Adam learning rate of the VAE");
+  v("lr_vae", e.lr_vae, "learning rate of the belief model (VAE, or the RL2 core)");
   v("vae_batch_num_trajs", e.vae_batch_num_trajs, "trajectories per VAE update");
   v("size_vae_buffer", e.size_vae_buffer, "meta-episodes kept for the VAE");
   // -- the exploration bonuses (HyperX)

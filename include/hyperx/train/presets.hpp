@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hyperx/train/config.hpp"
@@ -148,6 +149,45 @@ inline train::AgentConfig point_robot() {
   return c;
 }
 
+/// RL2 (Duan et al. 2016; Wang et al. 2016) on an environment preset: the recurrent core is
+/// the policy's only input (pass_state_to_policy false), its heads ReLU'd, no decoder, no
+/// ELBO, no precollection (the authors' disable_decoder, rlloss_through_encoder,
+/// add_nonlinearity_to_latent). On Treasure Mountain the authors' args_treasure_rl2.py sizes
+/// and rates; elsewhere the environment's own.
+inline train::AgentConfig rl2(train::AgentConfig c) {
+  c.policy.pass_state_to_policy = false;
+  c.policy.pass_latent_to_policy = true;
+  c.policy.norm_latent_for_policy = false;
+  c.run.precollect_len = 0;
+  auto& v = c.vae;
+  v.add_nonlinearity_to_latent = true;
+  v.decode_reward = false;
+  v.decode_state = false;
+  v.decode_task = false;
+  if (c.env_name == "treasure_mountain") {
+    v.encoder_gru_hidden_size = 64;
+    v.latent_dim = 64;
+    v.lr_vae = 7e-4;
+    c.policy.policy_layers = {128};
+  }
+  return c;
+}
+
+/// Humplik et al. (2019), as the authors configure it ("varibad oracle"): the VariBAD encoder
+/// trained to predict the true task description (a task decoder on one latent sample per
+/// ELBO term, MSE; the KL terms kept), no reward or state decoder; privileged information
+/// during meta-training only, the policy on state and belief. On Treasure Mountain the
+/// authors' args_treasure_humplik.py task decoder [32, 32].
+inline train::AgentConfig humplik(train::AgentConfig c) {
+  auto& v = c.vae;
+  v.decode_reward = false;
+  v.decode_state = false;
+  v.decode_task = true;
+  v.task_pred_type = vae::TaskPrediction::Description;
+  if (c.env_name == "treasure_mountain") v.task_decoder_layers = {32, 32};
+  return c;
+}
+
 /// A preset by name.
 struct Preset {
   std::string name, description;
@@ -173,6 +213,15 @@ inline train::AgentConfig by_name(const std::string& name) {
     names += (names.empty() ? "" : ", ") + p.name;
   }
   throw Error("unknown preset '" + name + "'; expected one of: " + names);
+}
+
+/// The preset of environment `env` for `method`: rl2 and humplik change it (above), the
+/// VariBAD-based methods use it as it is. Throws hyperx::Error for an unknown environment.
+inline train::AgentConfig by_name(const std::string& env, const std::string& method) {
+  train::AgentConfig c = by_name(env);
+  if (method == "rl2") return rl2(std::move(c));
+  if (method == "humplik") return humplik(std::move(c));
+  return c;
 }
 
 }  // namespace hyperx::presets

@@ -39,6 +39,13 @@ struct VaeConfig {
   std::optional<Index> tbptt_stepsize{};
   /// tanh on actions before they are embedded (the reference's norm_actions_post_sampling).
   bool squash_actions = false;
+  /// ReLU on the mean and log-variance heads (the reference's add_nonlinearity_to_latent; its
+  /// RL2 configurations set it, the latent then being "just a layer in the policy"). Only the
+  /// RL2 core (rl2::Rl2) supports it: a VAE's log-variance must be free to go negative.
+  bool add_nonlinearity_to_latent = false;
+  /// Gradient-norm clip of an encoder trained through the RL loss (RL2): the reference clips
+  /// it separately from the policy, at the policy's max_grad_norm (the agent ties the two).
+  double encoder_max_grad_norm = 0.5;
 
   // -- decoders p(r | s, a, s', m), p(s' | s, a, m), p(task | m) ------------------------------
   bool decode_reward = true;
@@ -118,6 +125,9 @@ struct VaeConfig {
     coeff("kl_weight", kl_weight);
     if (vae_subsample_elbos) positive("vae_subsample_elbos", *vae_subsample_elbos);
     if (vae_subsample_decodes) positive("vae_subsample_decodes", *vae_subsample_decodes);
+    detail::require(encoder_max_grad_norm > 0 && std::isfinite(encoder_max_grad_norm),
+                    "VaeConfig.encoder_max_grad_norm: expected a positive value, got ",
+                    encoder_max_grad_norm);
     detail::require(lr_vae > 0 && std::isfinite(lr_vae),
                     "VaeConfig.lr_vae: expected a positive value, got ", lr_vae);
     positive("vae_batch_num_trajs", vae_batch_num_trajs);

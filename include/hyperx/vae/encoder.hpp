@@ -8,17 +8,11 @@
 
 #include "hyperx/nn/gru.hpp"
 #include "hyperx/nn/mlp.hpp"
+#include "hyperx/vae/belief.hpp"
 #include "hyperx/vae/config.hpp"
 #include "hyperx/vae/feature_extractor.hpp"
 
 namespace hyperx::vae {
-
-/// A belief b = (mean, logvar) of the Gaussian posterior, one column per environment/step.
-template <class Scalar>
-struct Belief {
-  Matrix<Scalar> mean;    ///< latent_dim x n
-  Matrix<Scalar> logvar;  ///< latent_dim x n
-};
 
 /// What a sequence encoding keeps for its backward pass (caller-owned).
 template <class Scalar>
@@ -33,6 +27,7 @@ struct EncoderCache {
   Matrix<Scalar> h;  ///< H x (T+1)B: zero state for the prior, then h_1..h_T
   nn::MlpCache<Scalar> after;
   Matrix<Scalar> head_in;  ///< heads' input ((T+1)B columns)
+  RowVector<Scalar> keep;  ///< encode_rollout: 1 - done per column
 };
 
 template <class Scalar>
@@ -118,21 +113,82 @@ class RnnEncoder {
                 EncoderCache<Scalar>& c) {
     const Index T = c.steps, B = c.batch;
     detail::require(T > 0, "RnnEncoder::backward: no encoding to differentiate (run encode first)");
-    detail::require_shape("RnnEncoder::backward: dmean", dmean, latent_dim(), (T + 1) * B);
-    detail::require_shape("RnnEncoder::backward: dlogvar", dlogvar, latent_dim(), (T + 1) * B);
+    const Matrix<Scalar> dh = backward_heads(dmean, dlogvar, c);
+    // The prior's columns start from a constant zero state: nothing flows further from them.
+    Matrix<Scalar> dx;
+    gru_.backward(dh.rightCols(T * B), c.gru, &dx, nullptr, tbptt_);
+    backward_inputs(dx, c);
+  }
+
+  /// Encodes one rollout of T steps of B environments (time-major; step t holds (a_t, s_{t+1},
+  /// r_{t+1})) that starts mid-meta-episode from the hidden states h0 (H x B, held constant)
+  /// and restarts from the zero state after every step whose done flag is set. `out` gets the
+  /// T B beliefs the policy acted on:
+  ///   b_0 = heads(h0),  b_{t+1} = heads(done_t ? 0 : h_{t+1}),  h_{t+1} = GRU(x_t, h_t),
+  /// where h_t is already zero after a done step. RL2 trains its recurrent core through these.
+  void encode_rollout(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+                      const MatrixRef<Scalar>& rewards, const Matrix<Scalar>& h0,
+                      const Eigen::Ref<const RowVector<double>>& done, EncoderCache<Scalar>& c,
+                      Belief<Scalar>& out) const {
+    const Index B = h0.cols();
+    detail::require_rows("RnnEncoder::encode_rollout: h0", h0, hidden_size());
+    detail::require(B > 0 && rewards.cols() % B == 0 && rewards.cols() > 0,
+                    "RnnEncoder::encode_rollout: expected T * ", B, " > 0 columns, got ",
+                    rewards.cols());
+    detail::require(done.size() == rewards.cols(), "RnnEncoder::encode_rollout: expected ",
+                    rewards.cols(), " done flags, got ", done.size());
+    const Index T = rewards.cols() / B;
+    c.steps = T;
+    c.batch = B;
+    embed(actions, states, rewards, c);
+    // keep(t B + b) = 1 - done: whether the state after step t carries into step t + 1.
+    c.keep = (1.0 - done.array()).matrix().template cast<Scalar>();
+    RowVector<Scalar> masks = RowVector<Scalar>::Ones(T * B);
+    masks.tail((T - 1) * B) = c.keep.head((T - 1) * B);
+    Matrix<Scalar> hs;
+    gru_.forward(c.gru_in, h0, masks, hs, c.gru);
+    c.h.resize(hidden_size(), T * B);
+    c.h.leftCols(B) = h0;
+    c.h.rightCols((T - 1) * B) = hs.leftCols((T - 1) * B) * masks.tail((T - 1) * B).asDiagonal();
+    heads(c.h, out, &c);
+  }
+
+  /// Backward from dL/dmean and dL/dlogvar at every column of the last `encode_rollout`,
+  /// through time over the whole rollout (h0 is a constant); accumulates every encoder
+  /// parameter's gradient.
+  void backward_rollout(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar,
+                        EncoderCache<Scalar>& c) {
+    const Index T = c.steps, B = c.batch;
+    detail::require(T > 0 && c.keep.size() == T * B,
+                    "RnnEncoder::backward_rollout: no rollout to differentiate (run "
+                    "encode_rollout first)");
+    const Matrix<Scalar> dh = backward_heads(dmean, dlogvar, c);
+    // b_{t+1} read h_{t+1} only where step t did not end the meta-episode; b_T is not a column.
+    Matrix<Scalar> dhs = Matrix<Scalar>::Zero(hidden_size(), T * B);
+    dhs.leftCols((T - 1) * B) = dh.rightCols((T - 1) * B) * c.keep.head((T - 1) * B).asDiagonal();
+    Matrix<Scalar> dx;
+    gru_.backward(dhs, c.gru, &dx, nullptr, 0);
+    backward_inputs(dx, c);
+  }
+
+ private:
+  /// dL/d(heads' input) -> dL/dh through the layers after the GRU.
+  Matrix<Scalar> backward_heads(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar,
+                                EncoderCache<Scalar>& c) {
+    detail::require_shape("RnnEncoder::backward: dmean", dmean, latent_dim(), c.head_in.cols());
+    detail::require_shape("RnnEncoder::backward: dlogvar", dlogvar, latent_dim(), c.head_in.cols());
     Matrix<Scalar> dhead, dtmp;
     mu_.backward(c.head_in, dmean, &dhead);
     logvar_.backward(c.head_in, dlogvar, &dtmp);
     dhead += dtmp;
+    if (!after_) return dhead;
     Matrix<Scalar> dh;
-    if (after_) {
-      after_->backward(dhead, c.after, &dh);
-    } else {
-      dh.swap(dhead);
-    }
-    // The prior's columns start from a constant zero state: nothing flows further from them.
-    Matrix<Scalar> dx;
-    gru_.backward(dh.rightCols(T * B), c.gru, &dx, nullptr, tbptt_);
+    after_->backward(dhead, c.after, &dh);
+    return dh;
+  }
+
+  /// dL/d(GRU input) -> the layers before the GRU and the three embeddings.
+  void backward_inputs(Matrix<Scalar>& dx, EncoderCache<Scalar>& c) {
     Matrix<Scalar> demb;
     if (before_) {
       before_->backward(dx, c.before, &demb);
@@ -146,7 +202,6 @@ class RnnEncoder {
     embed_reward_.backward(c.rewards, c.er, dr);
   }
 
- private:
   static Index input_width(const VaeConfig& c) {
     return c.action_embedding_size + c.state_embedding_size + c.reward_embedding_size;
   }

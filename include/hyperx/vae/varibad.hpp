@@ -14,21 +14,20 @@
 
 namespace hyperx::vae {
 
-/// The terms of one ELBO evaluation (each before its coefficient) and the weighted total
-///   total = rew_loss_coeff * reward + state_loss_coeff * state + task_loss_coeff * task
-///           + kl_weight * kl.
-struct ElboLosses {
-  double reward = 0, state = 0, task = 0, kl = 0, total = 0;
-};
-
 /// How the decoders are evaluated over the ELBO grid: factorised first layer (the default) or
 /// every decoder input materialised (the plain computation, for tests and benchmarks).
 enum class GridMode { Factorised, Naive };
 
-template <class Scalar>
+/// VariBad<Scalar, Optimizer>: the belief model of VariBAD and HyperX. It satisfies the
+/// agent's BeliefEncoder concept (train/concepts.hpp) and both narrow interfaces the bonuses
+/// use (bonus/belief_model.hpp): the reconstruction error of a transition under a belief, and
+/// hyper-states replayed from its trajectory buffer. `Optimizer` trains the encoder and the
+/// decoders (Adam, as the reference).
+template <class Scalar, class Optimizer = optim::Adam<Scalar>>
 class VariBad {
  public:
   using scalar_type = Scalar;
+  using optimizer_type = Optimizer;
   using Belief = vae::Belief<Scalar>;
 
   /// A belief model for `num_envs` environments whose meta-episodes last at most `horizon`
@@ -45,7 +44,12 @@ class VariBad {
     if (config_.decode_reward) reward_.emplace(*arena_, config_, init_rng_);
     if (config_.decode_state) state_.emplace(*arena_, config_, init_rng_);
     if (config_.decode_task) task_.emplace(*arena_, config_, init_rng_);
-    adam_.emplace(arena_->size(), optim::AdamOptions{.lr = config_.lr_vae});
+    detail::require(!config_.add_nonlinearity_to_latent,
+                    "VaeConfig.add_nonlinearity_to_latent: VariBAD's belief needs a free "
+                    "log-variance; only the RL2 core (method rl2) takes it");
+    typename Optimizer::Options o{};
+    o.lr = config_.lr_vae;
+    adam_.emplace(arena_->size(), o);
   }
 
   [[nodiscard]] const VaeConfig& config() const { return config_; }
@@ -53,13 +57,63 @@ class VariBad {
   [[nodiscard]] RnnEncoder<Scalar>& encoder() { return encoder_; }
   [[nodiscard]] const RnnEncoder<Scalar>& encoder() const { return encoder_; }
   [[nodiscard]] TrajectoryBuffer<Scalar>& buffer() { return buffer_; }
-  [[nodiscard]] optim::Adam<Scalar>& optimizer() { return *adam_; }
+  [[nodiscard]] Optimizer& optimizer() { return *adam_; }
   [[nodiscard]] Rng& rng() { return rng_; }
   [[nodiscard]] double max_reward_seen() const { return max_rew_; }
   /// The decoders, or null where the configuration has none.
   [[nodiscard]] RewardDecoder<Scalar>* reward_decoder() { return reward_ ? &*reward_ : nullptr; }
   [[nodiscard]] StateDecoder<Scalar>* state_decoder() { return state_ ? &*state_ : nullptr; }
   [[nodiscard]] TaskDecoder<Scalar>* task_decoder() { return task_ ? &*task_ : nullptr; }
+
+  // -- the belief model as the agent uses it (train::BeliefEncoder) ------------------------
+
+  /// The prior b_0 for n environments.
+  [[nodiscard]] Belief prior(Index n) const { return encoder_.prior(n); }
+  [[nodiscard]] Index hidden_size() const { return encoder_.hidden_size(); }
+  /// One online step: b_t from (a_{t-1}, s_t, r_t) and the hidden state (H x n, updated).
+  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+            const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief& out) const {
+    encoder_.step(actions, states, rewards, hidden, out);
+  }
+  /// The hidden state of the environments whose meta-episode ended restarts at zero.
+  void reset_hidden(Matrix<Scalar>& hidden, const Eigen::Ref<const RowVector<double>>& done) const {
+    RnnEncoder<Scalar>::reset_where(hidden, done);
+  }
+  /// Stores one step of every environment in the trajectory buffer (see TrajectoryBuffer).
+  void observe(const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions,
+               const MatrixRef<Scalar>& rewards, const MatrixRef<Scalar>& next_obs,
+               const Eigen::Ref<const RowVector<double>>& done, const MatrixRef<Scalar>& tasks,
+               const std::vector<Index>& task_ids) {
+    buffer_.insert(prev_obs, actions, rewards, next_obs, done, tasks, task_ids);
+  }
+  /// Whether `update` has data: at least one finished meta-episode in the buffer.
+  [[nodiscard]] bool ready() const { return buffer_.size() > 0; }
+
+  /// Hyper-states from the buffer for the novelty bonus's predictor, their beliefs recomputed
+  /// by the current encoder: `per_traj` steps drawn from each of `trajs` trajectories; states
+  /// s_{t+1} and beliefs [mean; logvar] of b_{t+1}, one column each.
+  void replay_hyper_states(Index trajs, Index per_traj, Rng& rng, Matrix<Scalar>& states,
+                           Matrix<Scalar>& beliefs) const {
+    const TrajectoryBatch<Scalar> batch = buffer_.sample(trajs, rng);
+    const Index B = batch.batch();
+    EncoderCache<Scalar> cache;
+    Belief q;
+    encoder_.encode(batch.actions, batch.next_obs, batch.rewards, B, cache, q);
+    const Index L = q.mean.rows();
+    std::vector<Index> steps;  // (t, b) column of s_{t+1}; its belief is b_{t+1}
+    for (Index b = 0; b < B; ++b) {
+      const Index len = batch.lengths[std::size_t(b)];
+      if (len == 0) continue;
+      for (Index k = 0; k < per_traj; ++k)
+        steps.push_back(Index(rng.below(std::uint64_t(len))) * B + b);
+    }
+    states.resize(batch.next_obs.rows(), Index(steps.size()));
+    beliefs.resize(2 * L, Index(steps.size()));
+    for (std::size_t j = 0; j < steps.size(); ++j) {
+      states.col(Index(j)) = batch.next_obs.col(steps[j]);
+      beliefs.col(Index(j)) << q.mean.col(steps[j] + B), q.logvar.col(steps[j] + B);
+    }
+  }
 
   /// The ELBO loss of `batch` (to be minimised: reconstruction errors plus KL terms). With
   /// `backward`, accumulates its gradient with respect to every encoder and decoder parameter.
@@ -278,7 +332,7 @@ class VariBad {
   std::optional<RewardDecoder<Scalar>> reward_;
   std::optional<StateDecoder<Scalar>> state_;
   std::optional<TaskDecoder<Scalar>> task_;
-  std::optional<optim::Adam<Scalar>> adam_;
+  std::optional<Optimizer> adam_;
   TrajectoryBuffer<Scalar> buffer_;
   double max_rew_ = 1.0;  ///< largest |reward| seen, for normalise_rew_targets
 };
