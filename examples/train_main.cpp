@@ -33,6 +33,18 @@ void list() {
   std::printf("\nMethods (--method):\n");
   for (const auto& m : cli::methods())
     std::printf("  %-22s %s\n", m.name.c_str(), m.description.c_str());
+  // What a method changes in an environment's preset (presets::by_name(env, method)).
+  std::printf("\nFields a method sets in the preset (the others train with it as it is):\n");
+  for (const auto& m : cli::methods())
+    for (const auto& p : presets) {
+      const auto base = train::describe(p.make()),
+                 own = train::describe(presets::by_name(p.name, m.name));
+      std::string changed;
+      for (std::size_t i = 0; i < base.size(); ++i)
+        if (own[i].value != base[i].value) changed += " " + own[i].name + "=" + own[i].value;
+      if (!changed.empty())
+        std::printf("  %-8s on %-18s%s\n", m.name.c_str(), p.name.c_str(), changed.c_str());
+    }
   std::printf(
       "\nConfiguration fields (--set key=value, --config FILE) with their defaults per preset:\n");
   std::vector<std::vector<train::FieldInfo>> fields;

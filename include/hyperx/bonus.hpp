@@ -2,6 +2,7 @@
 // composition.
 #pragma once
 
+#include "hyperx/bonus/belief_model.hpp"
 #include "hyperx/bonus/bonus_batch.hpp"
 #include "hyperx/bonus/compose.hpp"
 #include "hyperx/bonus/config.hpp"

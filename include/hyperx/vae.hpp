@@ -1,6 +1,7 @@
 // The VariBAD belief model: encoder, decoders, ELBO, trajectory buffer.
 #pragma once
 
+#include "hyperx/vae/belief.hpp"
 #include "hyperx/vae/config.hpp"
 #include "hyperx/vae/decoders.hpp"
 #include "hyperx/vae/elbo_plan.hpp"

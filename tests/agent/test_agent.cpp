@@ -10,6 +10,8 @@
 
 #include <hyperx/agent.hpp>
 
+#include "support/agent_state.hpp"
+
 namespace hyperx {
 namespace {
 
@@ -35,17 +37,7 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-/// Everything that training changes except wall time, as bytes.
-template <class A>
-std::string state_bytes(A& agent) {
-  std::ostringstream s;
-  ArchiveWriter ar(s);
-  ar("policy", agent.policy());
-  ar("belief_model", agent.belief_model());
-  ar("bonus", agent.bonus());
-  ar("envs", agent.envs());
-  return s.str();
-}
+using test::state_bytes;
 
 std::string read(const fs::path& p) {
   std::ifstream in(p);

@@ -9,6 +9,8 @@
 
 #include <hyperx/agent.hpp>
 
+#include "support/agent_state.hpp"
+
 #include "support/gradcheck.hpp"
 
 namespace hyperx {
@@ -184,15 +186,7 @@ train::AgentConfig small(const std::string& method) {
   return c;
 }
 
-template <class A>
-std::string state_bytes(A& agent) {
-  std::ostringstream s;
-  ArchiveWriter ar(s);
-  ar("policy", agent.policy());
-  ar("belief_model", agent.belief_model());
-  ar("envs", agent.envs());
-  return s.str();
-}
+using test::state_bytes;
 
 TEST(Presets, Rl2AndHumplikFollowTheAuthorsTreasureMountainConfigs) {
   const train::AgentConfig r = presets::by_name("treasure_mountain", "rl2");

@@ -56,6 +56,23 @@ expect_error() {
   echo "ok: '$*' -> $status: $out"
 }
 
+# stop_at_first_row <run dir> <log> <command...>: runs the training command in the background,
+# stops it with SIGTERM once metrics.csv has a row (it saves a checkpoint and exits with
+# 128 + 15) and checks that it did.
+stop_at_first_row() {
+  local dir=$1 log=$2
+  shift 2
+  "$@" >"$log" &
+  local pid=$! status=0
+  for _ in $(seq 4000); do
+    [[ $(rows "$dir/metrics.csv") -ge 1 ]] && break
+    sleep 0.005
+  done
+  kill -TERM $pid 2>/dev/null || fail "'$*' ended before it could be stopped"
+  wait $pid || status=$?
+  [[ $status == 143 ]] || fail "'$*' exited with $status, expected 143: $(cat "$log")"
+}
+
 case $CASE in
 kill_resume)
   A=$WORK/A
@@ -126,17 +143,8 @@ kill_resume)
   # resumed on one: the threads do not change the results either.
   C=$WORK/C
   rm -rf "$C"
-  "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 --threads 2 \
-    --set "${TINY[@]}" --out "$C" >"$WORK/C1.log" &
-  pid=$!
-  for _ in $(seq 2000); do
-    [[ $(rows "$C/metrics.csv") -ge 1 ]] && break
-    sleep 0.005
-  done
-  kill -TERM $pid 2>/dev/null || fail "run C ended before it could be stopped"
-  status=0
-  wait $pid || status=$?
-  [[ $status == 143 ]] || fail "run C exited with $status, expected 143: $(cat "$WORK/C1.log")"
+  stop_at_first_row "$C" "$WORK/C1.log" "$TRAIN" --env treasure_mountain --method hyperx \
+    --frames $FRAMES --seed 3 --threads 2 --set "${TINY[@]}" --out "$C"
   grep -q "^stopped: " "$WORK/C1.log" || fail "run C did not report the stop: $(cat "$WORK/C1.log")"
   grep -q "continue with: .*--resume" "$WORK/C1.log" || fail "run C did not say how to resume"
   "$TRAIN" --resume "$C" --threads 1 >"$WORK/C2.log"
@@ -176,17 +184,8 @@ baselines)
       [[ -s $A/$f ]] || fail "$method: $A/$f is missing or empty"
     done
     grep -q "\"method\": \"$method\"" "$A/config.json" || fail "$method: config.json lacks the method"
-    "$TRAIN" --env treasure_mountain --method $method --frames 2000 --seed 5 \
-      --set "${SMALL[@]}" --out "$B" >"$WORK/$method.B1.log" &
-    pid=$!
-    for _ in $(seq 4000); do
-      [[ $(rows "$B/metrics.csv") -ge 1 ]] && break
-      sleep 0.005
-    done
-    kill -TERM $pid 2>/dev/null || fail "$method run B ended before it could be stopped"
-    status=0
-    wait $pid || status=$?
-    [[ $status == 143 ]] || fail "$method run B exited with $status, expected 143"
+    stop_at_first_row "$B" "$WORK/$method.B1.log" "$TRAIN" --env treasure_mountain \
+      --method $method --frames 2000 --seed 5 --set "${SMALL[@]}" --out "$B"
     "$TRAIN" --resume "$B" >"$WORK/$method.B2.log"
     grep -q "resuming $method on treasure_mountain" "$WORK/$method.B2.log" ||
       fail "$method: no resume line: $(cat "$WORK/$method.B2.log")"
@@ -254,6 +253,10 @@ list)
     "size of the latent task variable" weight_exploration_bonus_hyperstate; do
     grep -q -- "$word" <<<"$out" || fail "--list does not mention '$word'"
   done
+  grep -Eq "rl2 +on treasure_mountain .*latent_dim=64" <<<"$out" ||
+    fail "--list does not show the fields rl2 sets on Treasure Mountain"
+  grep -Eq "humplik +on treasure_mountain .*decode_task=true" <<<"$out" ||
+    fail "--list does not show the fields humplik sets on Treasure Mountain"
   help=$("$TRAIN" --help) || fail "--help exited with $?"
   for word in --env --method --frames --set --config --threads --resume --list --out Examples; do
     grep -q -- "$word" <<<"$help" || fail "--help does not mention '$word'"

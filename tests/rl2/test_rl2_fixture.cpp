@@ -46,45 +46,12 @@ constexpr double kTolerance = 1e-9;
 const char* const kFile = "rl2_rollout.json";
 const char* const kGenerator = "tools/make_rl2_fixture.py";
 
-// ---- reading float64 tensors (fixture.hpp's readers are float) ----------------------------
+// ---- reading float64 tensors ----------------------------------------------------------------
 
-/// A (rows, cols) nested list as a rows x cols matrix of doubles.
-DMat matrix(const Json& j) {
-  require(j.is_array() && !j.empty() && j.at(0).is_array(), "expected a non-empty 2-D list");
-  const auto rows = j.size(), cols = j.at(0).size();
-  DMat m(static_cast<Index>(rows), static_cast<Index>(cols));
-  for (std::size_t r = 0; r < rows; ++r) {
-    require(j.at(r).size() == cols, "ragged 2-D list");
-    for (std::size_t c = 0; c < cols; ++c) m(Index(r), Index(c)) = j.at(r).at(c).get<double>();
-  }
-  return m;
-}
-
-/// A 1-D list as a column vector of doubles.
-DMat column(const Json& j) {
-  require(j.is_array() && !j.empty() && !j.at(0).is_array(), "expected a non-empty 1-D list");
-  DMat v(Index(j.size()), 1);
-  for (std::size_t i = 0; i < j.size(); ++i) v(Index(i), 0) = j.at(i).get<double>();
-  return v;
-}
-
-/// A torch batch (B, F) as F x B.
-DMat batch(const Json& j) { return matrix(j).transpose(); }
-
-/// A torch sequence (T, B, F) as F x TB, column t * B + b.
-DMat sequence(const Json& j) {
-  require(j.is_array() && !j.empty(), "expected a non-empty 3-D list");
-  const Index T = Index(j.size());
-  const DMat first = batch(j.at(0));
-  const Index F = first.rows(), B = first.cols();
-  DMat m(F, T * B);
-  for (Index t = 0; t < T; ++t) {
-    const DMat step = batch(j.at(std::size_t(t)));
-    require(step.rows() == F && step.cols() == B, "ragged 3-D list");
-    m.middleCols(t * B, B) = step;
-  }
-  return m;
-}
+DMat matrix(const Json& j) { return hyperx::test::fixture::matrix<double>(j); }
+DMat sequence(const Json& j) { return hyperx::test::fixture::sequence<double>(j); }
+DMat parameter(const Json& j) { return hyperx::test::fixture::parameter<double>(j); }
+DMat batch(const Json& j) { return hyperx::test::fixture::batch<double>(j); }
 
 /// Done flags (T, B) as 1 x TB, column t * B + b.
 DRow flags(const Json& j) {
@@ -94,9 +61,6 @@ DRow flags(const Json& j) {
   for (Index i = 0; i < d.size(); ++i) require(d(i) == 0 || d(i) == 1, "done flags are 0 or 1");
   return d;
 }
-
-/// A torch parameter (1-D bias or 2-D weight) in the arena's shape (N x 1 or out x in).
-DMat parameter(const Json& j) { return j.at(0).is_array() ? matrix(j) : column(j); }
 
 // ---- comparing ------------------------------------------------------------------------------
 

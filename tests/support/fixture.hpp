@@ -40,23 +40,25 @@ inline Json load_fixture(const std::string& file,
   return Json::parse(in);
 }
 
-/// A (rows, cols) nested list as a rows x cols matrix.
-inline Mat matrix(const Json& j) {
+/// A (rows, cols) nested list as a rows x cols matrix (of floats unless S says otherwise).
+template <class S = float>
+Matrix<S> matrix(const Json& j) {
   require(j.is_array() && !j.empty() && j.at(0).is_array(), "expected a non-empty 2-D list");
   const auto rows = j.size(), cols = j.at(0).size();
-  Mat m(static_cast<Index>(rows), static_cast<Index>(cols));
+  Matrix<S> m(static_cast<Index>(rows), static_cast<Index>(cols));
   for (std::size_t r = 0; r < rows; ++r) {
     require(j.at(r).size() == cols, "ragged 2-D list");
-    for (std::size_t c = 0; c < cols; ++c) m(Index(r), Index(c)) = j.at(r).at(c).get<float>();
+    for (std::size_t c = 0; c < cols; ++c) m(Index(r), Index(c)) = j.at(r).at(c).get<S>();
   }
   return m;
 }
 
 /// A 1-D list as a column vector.
-inline Vec vector(const Json& j) {
+template <class S = float>
+Vector<S> vector(const Json& j) {
   require(j.is_array() && !j.empty() && !j.at(0).is_array(), "expected a non-empty 1-D list");
-  Vec v(static_cast<Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v(Index(i)) = j.at(i).get<float>();
+  Vector<S> v(static_cast<Index>(j.size()));
+  for (std::size_t i = 0; i < j.size(); ++i) v(Index(i)) = j.at(i).get<S>();
   return v;
 }
 
@@ -71,17 +73,21 @@ inline Vector<double> vector_double(const Json& j) {
 inline RowVec row(const Json& j) { return vector(j).transpose(); }
 
 /// A torch batch (B, F) as F x B.
-inline Mat batch(const Json& j) { return matrix(j).transpose(); }
+template <class S = float>
+Matrix<S> batch(const Json& j) {
+  return matrix<S>(j).transpose();
+}
 
 /// A torch sequence (T, B, F) as F x TB, column t * B + b.
-inline Mat sequence(const Json& j) {
+template <class S = float>
+Matrix<S> sequence(const Json& j) {
   require(j.is_array() && !j.empty(), "expected a non-empty 3-D list");
   const Index T = static_cast<Index>(j.size());
-  const Mat first = batch(j.at(0));
+  const Matrix<S> first = batch<S>(j.at(0));
   const Index F = first.rows(), B = first.cols();
-  Mat m(F, T * B);
+  Matrix<S> m(F, T * B);
   for (Index t = 0; t < T; ++t) {
-    const Mat step = batch(j.at(static_cast<std::size_t>(t)));
+    const Matrix<S> step = batch<S>(j.at(static_cast<std::size_t>(t)));
     require(step.rows() == F && step.cols() == B, "ragged 3-D list");
     m.middleCols(t * B, B) = step;
   }
@@ -89,7 +95,10 @@ inline Mat sequence(const Json& j) {
 }
 
 /// A torch parameter (1-D bias or 2-D weight) in the arena's shape (N x 1 or out x in).
-inline Mat parameter(const Json& j) { return j.at(0).is_array() ? matrix(j) : Mat(vector(j)); }
+template <class S = float>
+Matrix<S> parameter(const Json& j) {
+  return j.at(0).is_array() ? matrix<S>(j) : Matrix<S>(vector<S>(j));
+}
 
 /// The worst scaled error |got - want| / max(1, |want|) over all entries (NaN counts as
 /// infinite), and where it is.

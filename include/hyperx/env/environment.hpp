@@ -112,11 +112,11 @@ constexpr bool check_environment() {
   static_assert(
       requires(E e, const E ce, const Vector<double>& t) {
         e.set_task(t);
-        ce.task();
-        ce.task_dim();
+        { ce.task() } -> std::convertible_to<Vector<double>>;
+        { ce.task_dim() } -> std::convertible_to<Index>;
       },
-      "hyperx::Environment: needs `set_task(const Vector<double>&)`, `task() const` and "
-      "`task_dim() const`");
+      "hyperx::Environment: needs `set_task(const Vector<double>&)`, `Vector<double> task() "
+      "const` and `Index task_dim() const`");
   static_assert(
       requires(E e) {
         { e.reset() } -> std::convertible_to<Vector<double>>;
@@ -153,6 +153,8 @@ constexpr bool check_environment() {
                   "hyperx::Environment: a Box action space needs `using Action = "
                   "Vector<double>`");
   }
+  // Anything the sentences above missed still stops here rather than deep inside the agent.
+  static_assert(Environment<E>, "hyperx::Environment: the type does not satisfy the concept");
   return true;
 }
 

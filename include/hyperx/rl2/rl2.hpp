@@ -71,20 +71,8 @@ class Rl2 {
   /// hidden state after the steps so far), and starts a new rollout from those hidden states.
   void encode_running(Belief& belief, Matrix<Scalar>& hidden) {
     const vae::TrajectoryBatch<Scalar> run = running_.running();
-    const Index B = run.batch();
-    vae::EncoderCache<Scalar> enc;
-    Belief all;
-    encoder_.encode(run.actions, run.next_obs, run.rewards, B, enc, all);
-    all = latent(std::move(all));
-    belief.mean.resize(config_.latent_dim, B);
-    belief.logvar.resize(config_.latent_dim, B);
-    hidden.resize(encoder_.hidden_size(), B);
-    for (Index b = 0; b < B; ++b) {
-      const Index col = run.lengths[std::size_t(b)] * B + b;
-      belief.mean.col(b) = all.mean.col(col);
-      belief.logvar.col(b) = all.logvar.col(col);
-      hidden.col(b) = enc.h.col(col);
-    }
+    encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden);
+    belief = latent(std::move(belief));
     h0_ = hidden;
     steps_ = 0;
   }

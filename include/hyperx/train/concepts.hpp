@@ -18,15 +18,15 @@ namespace hyperx::train {
 
 namespace concepts_detail {
 
-/// The arguments the agent passes a belief model, by scalar type.
+/// The arguments the agent passes a belief model, by scalar type: inputs as const matrices,
+/// the recurrent state and the belief as outputs (task ids as a temporary, see the concept).
 template <class S>
 struct EncoderArgs {
   Index n;
-  Matrix<S> x;
+  const Matrix<S> x;
   Matrix<S> hidden;
   vae::Belief<S> belief;
-  RowVector<double> done;
-  std::vector<Index> ids;
+  const RowVector<double> done;
 };
 
 }  // namespace concepts_detail
@@ -57,7 +57,7 @@ concept BeliefEncoder = requires {
   cm.step(a.x, a.x, a.x, a.hidden, a.belief);
   cm.reset_hidden(a.hidden, a.done);
   m.encode_running(a.belief, a.hidden);
-  m.observe(a.x, a.x, a.x, a.x, a.done, a.x, a.ids);
+  m.observe(a.x, a.x, a.x, a.x, a.done, a.x, std::vector<Index>{});
   { cm.ready() } -> std::convertible_to<bool>;
   { m.update() } -> std::same_as<vae::ElboLosses>;
   m.serialize(w);
@@ -119,7 +119,9 @@ constexpr bool check_belief_encoder() {
         "hyperx::Agent: the belief model needs `void encode_running(vae::Belief<S>&, "
         "Matrix<S>& hidden)`");
     static_assert(
-        requires(M m, Args & a) { m.observe(a.x, a.x, a.x, a.x, a.done, a.x, a.ids); },
+        requires(M m, Args & a) {
+          m.observe(a.x, a.x, a.x, a.x, a.done, a.x, std::vector<Index>{});
+        },
         "hyperx::Agent: the belief model needs `void observe(prev_states, actions, rewards, "
         "next_states, done, tasks, task_ids)`");
     static_assert(
@@ -181,6 +183,9 @@ constexpr bool check_optimizer() {
       requires(typename O::Options o) { o.lr = 1.0; },
       "hyperx::Agent: the optimizer needs `struct Options` with a `double lr`");
   if constexpr (requires { typename O::Options; }) {
+    static_assert(std::default_initializable<typename O::Options>,
+                  "hyperx::Agent: the optimizer's Options must be default-constructible (the "
+                  "agent sets lr, and eps where it exists, on `Options{}`)");
     static_assert(std::constructible_from<O, Index, typename O::Options>,
                   "hyperx::Agent: the optimizer needs a constructor (Index size, Options)");
     static_assert(

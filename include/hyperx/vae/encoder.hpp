@@ -107,6 +107,27 @@ class RnnEncoder {
     heads(c.h, out, &c);
   }
 
+  /// The belief and hidden state of each of B running trajectories after its `lengths[b]`
+  /// steps so far (a zero-padded time-major batch of them, as TrajectoryBuffer::running gives):
+  /// where an online encoding of the same steps would be now.
+  void encode_running(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+                      const MatrixRef<Scalar>& rewards, const std::vector<Index>& lengths,
+                      Belief<Scalar>& belief, Matrix<Scalar>& hidden) const {
+    const Index B = Index(lengths.size());
+    EncoderCache<Scalar> enc;
+    Belief<Scalar> all;
+    encode(actions, states, rewards, B, enc, all);
+    belief.mean.resize(latent_dim(), B);
+    belief.logvar.resize(latent_dim(), B);
+    hidden.resize(hidden_size(), B);
+    for (Index b = 0; b < B; ++b) {
+      const Index col = lengths[std::size_t(b)] * B + b;
+      belief.mean.col(b) = all.mean.col(col);
+      belief.logvar.col(b) = all.logvar.col(col);
+      hidden.col(b) = enc.h.col(col);
+    }
+  }
+
   /// Backward from dL/dmean and dL/dlogvar at every column of the last `encode` (zeros where a
   /// step has no loss); accumulates every encoder parameter's gradient.
   void backward(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar,

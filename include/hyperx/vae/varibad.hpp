@@ -275,19 +275,7 @@ class VariBad {
   /// hidden state of every environment after the steps of its current meta-episode so far.
   void encode_running(Belief& belief, Matrix<Scalar>& hidden) const {
     const TrajectoryBatch<Scalar> run = buffer_.running();
-    const Index B = run.batch();
-    EncoderCache<Scalar> enc;
-    Belief all;
-    encoder_.encode(run.actions, run.next_obs, run.rewards, B, enc, all);
-    belief.mean.resize(config_.latent_dim, B);
-    belief.logvar.resize(config_.latent_dim, B);
-    hidden.resize(encoder_.hidden_size(), B);
-    for (Index b = 0; b < B; ++b) {
-      const Index col = run.lengths[std::size_t(b)] * B + b;
-      belief.mean.col(b) = all.mean.col(col);
-      belief.logvar.col(b) = all.logvar.col(col);
-      hidden.col(b) = enc.h.col(col);
-    }
+    encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden);
   }
 
   /// Saves or restores the encoder and decoder parameters, the Adam state, the sampling stream,
