@@ -132,21 +132,7 @@ vae::VaeConfig config_from(const Json& j) {
   return c;  // full BPTT over the rollout (no tbptt_stepsize)
 }
 
-/// Copies the fixture's parameters into the arena by name, one-to-one: a tensor missing on
-/// either side, or of another shape, fails.
-void load_parameters(hyperx::nn::ParameterArena<double>& arena, const Json& params) {
-  require(arena.entries().size() == params.size(),
-          "the fixture has " + std::to_string(params.size()) + " tensors, the arena " +
-              std::to_string(arena.entries().size()));
-  for (const auto& entry : arena.entries()) {
-    require(params.contains(entry.name), "the fixture has no tensor " + entry.name);
-    const DMat value = parameter(params.at(entry.name));
-    require(value.rows() == entry.param.rows && value.cols() == entry.param.cols,
-            entry.name + ": the fixture's shape differs from the arena's");
-    arena.value(entry.param) = value;
-  }
-  arena.zero_grad();
-}
+using hyperx::test::fixture::load_parameters;
 
 /// The rollout of the fixture in hyperx's layout.
 struct Rollout {

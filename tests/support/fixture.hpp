@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include <hyperx/core/types.hpp>
+#include <hyperx/nn/parameter_arena.hpp>
 
 namespace hyperx::test::fixture {
 
@@ -98,6 +99,23 @@ Matrix<S> sequence(const Json& j) {
 template <class S = float>
 Matrix<S> parameter(const Json& j) {
   return j.at(0).is_array() ? matrix<S>(j) : Matrix<S>(vector<S>(j));
+}
+
+/// Copies the fixture's parameters into the arena by name, one-to-one: a tensor missing on
+/// either side, or of another shape, fails.
+template <class S>
+void load_parameters(nn::ParameterArena<S>& arena, const Json& params) {
+  require(arena.entries().size() == params.size(),
+          "the fixture has " + std::to_string(params.size()) + " tensors, the arena " +
+              std::to_string(arena.entries().size()));
+  for (const auto& entry : arena.entries()) {
+    require(params.contains(entry.name), "the fixture has no tensor " + entry.name);
+    const Matrix<S> value = parameter<S>(params.at(entry.name));
+    require(value.rows() == entry.param.rows && value.cols() == entry.param.cols,
+            entry.name + ": the fixture's shape differs from the arena's");
+    arena.value(entry.param) = value;
+  }
+  arena.zero_grad();
 }
 
 /// The worst scaled error |got - want| / max(1, |want|) over all entries (NaN counts as
