@@ -116,16 +116,7 @@ testing::AssertionResult matches(const std::string& what, double got, double wan
 /// ReLU'd; no decoders (RL2 has none).
 vae::VaeConfig config_from(const Json& j) {
   vae::VaeConfig c;
-  c.state_dim = j.at("state_dim").get<Index>();
-  c.action_dim = j.at("action_dim").get<Index>();
-  c.action_embedding_size = j.at("action_embedding_size").get<Index>();
-  c.state_embedding_size = j.at("state_embedding_size").get<Index>();
-  c.reward_embedding_size = j.at("reward_embedding_size").get<Index>();
-  c.encoder_layers_before_gru = j.at("encoder_layers_before_gru").get<std::vector<Index>>();
-  c.encoder_gru_hidden_size = j.at("encoder_gru_hidden_size").get<Index>();
-  c.encoder_layers_after_gru = j.at("encoder_layers_after_gru").get<std::vector<Index>>();
-  c.latent_dim = j.at("latent_dim").get<Index>();
-  c.squash_actions = j.at("squash_actions").get<bool>();
+  hyperx::test::fixture::read_encoder_sizes(j, c);
   c.add_nonlinearity_to_latent = j.at("add_nonlinearity_to_latent").get<bool>();
   require(c.add_nonlinearity_to_latent, "the fixture's latent is [relu(mu); relu(logvar)]");
   c.decode_reward = c.decode_state = c.decode_task = false;

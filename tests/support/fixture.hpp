@@ -10,12 +10,14 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <hyperx/core/types.hpp>
 #include <hyperx/nn/parameter_arena.hpp>
+#include <hyperx/vae/config.hpp>
 
 namespace hyperx::test::fixture {
 
@@ -99,6 +101,21 @@ Matrix<S> sequence(const Json& j) {
 template <class S = float>
 Matrix<S> parameter(const Json& j) {
   return j.at(0).is_array() ? matrix<S>(j) : Matrix<S>(vector<S>(j));
+}
+
+/// The belief encoder's sizes of a fixture's configuration (every one must be present): what
+/// the VAE and the RL2 fixtures share.
+inline void read_encoder_sizes(const Json& j, vae::VaeConfig& c) {
+  c.state_dim = j.at("state_dim").get<Index>();
+  c.action_dim = j.at("action_dim").get<Index>();
+  c.action_embedding_size = j.at("action_embedding_size").get<Index>();
+  c.state_embedding_size = j.at("state_embedding_size").get<Index>();
+  c.reward_embedding_size = j.at("reward_embedding_size").get<Index>();
+  c.encoder_layers_before_gru = j.at("encoder_layers_before_gru").get<std::vector<Index>>();
+  c.encoder_gru_hidden_size = j.at("encoder_gru_hidden_size").get<Index>();
+  c.encoder_layers_after_gru = j.at("encoder_layers_after_gru").get<std::vector<Index>>();
+  c.latent_dim = j.at("latent_dim").get<Index>();
+  c.squash_actions = j.at("squash_actions").get<bool>();
 }
 
 /// Copies the fixture's parameters into the arena by name, one-to-one: a tensor missing on

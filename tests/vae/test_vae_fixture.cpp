@@ -46,18 +46,9 @@ std::vector<Index> widths(const Json& j) { return j.get<std::vector<Index>>(); }
 /// The fixture's configuration; every field the ELBO depends on must be present.
 vae::VaeConfig config_from(const Json& j) {
   vae::VaeConfig c;
-  c.state_dim = j.at("state_dim").get<Index>();
-  c.action_dim = j.at("action_dim").get<Index>();
+  hyperx::test::fixture::read_encoder_sizes(j, c);
   c.task_dim = j.at("task_dim").get<Index>();
   c.num_tasks = j.at("num_tasks").get<Index>();
-  c.action_embedding_size = j.at("action_embedding_size").get<Index>();
-  c.state_embedding_size = j.at("state_embedding_size").get<Index>();
-  c.reward_embedding_size = j.at("reward_embedding_size").get<Index>();
-  c.encoder_layers_before_gru = widths(j.at("encoder_layers_before_gru"));
-  c.encoder_gru_hidden_size = j.at("encoder_gru_hidden_size").get<Index>();
-  c.encoder_layers_after_gru = widths(j.at("encoder_layers_after_gru"));
-  c.latent_dim = j.at("latent_dim").get<Index>();
-  c.squash_actions = j.at("squash_actions").get<bool>();
   c.decode_reward = j.at("decode_reward").get<bool>();
   c.decode_state = j.at("decode_state").get<bool>();
   c.decode_task = j.at("decode_task").get<bool>();
