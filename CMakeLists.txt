@@ -14,6 +14,33 @@ include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
+# ---- MuJoCo (optional): the physics tasks Sparse HalfCheetahDir and Sparse AntGoal -----------
+# Debian's libmujoco-dev ships a CMake package (mujoco::mujoco). The core headers never need it;
+# without it every other target is built and tested, and this says once what was left out.
+option(HYPERX_WITH_MUJOCO "Build the MuJoCo tasks, their tests and trainers (Debian: libmujoco-dev)" ON)
+set(HYPERX_HAVE_MUJOCO OFF)
+if(HYPERX_WITH_MUJOCO)
+  find_package(mujoco 2.2 CONFIG QUIET)
+  if(mujoco_FOUND)
+    set(HYPERX_HAVE_MUJOCO ON)
+    # Debian's mujocoConfig.cmake (2.2.2-3) lists /usr/include/libqhull_r/, which only exists
+    # with libqhull-dev, and MuJoCo's public headers do not need: keep the directories that exist.
+    get_target_property(_mujoco_includes mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+    set(_mujoco_existing)
+    foreach(_dir IN LISTS _mujoco_includes)
+      if(EXISTS "${_dir}")
+        list(APPEND _mujoco_existing "${_dir}")
+      endif()
+    endforeach()
+    set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_mujoco_existing}")
+    message(STATUS "hyperx: MuJoCo ${mujoco_VERSION} found: building sparse_cheetah_dir and sparse_ant_goal")
+  else()
+    message(STATUS "hyperx: MuJoCo not found (Debian: libmujoco-dev): leaving out sparse_cheetah_dir and sparse_ant_goal (tests, trainers, benchmarks)")
+  endif()
+else()
+  message(STATUS "hyperx: HYPERX_WITH_MUJOCO is OFF: leaving out sparse_cheetah_dir and sparse_ant_goal (tests, trainers, benchmarks)")
+endif()
+
 # ---- the library: headers only, Eigen is its one dependency -------------------------------
 add_library(hyperx INTERFACE)
 add_library(hyperx::hyperx ALIAS hyperx)

@@ -31,9 +31,20 @@ target_link_libraries(hyperx_bonus_benchmarks PRIVATE hyperx_benchmark_options)
 add_executable(hyperx_training_benchmarks training_fps.cpp)
 target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_benchmark_options)
 
-# Environment steps per second through VecEnv (N = 16, one thread).
+# Environment steps per second through VecEnv (N = 16).
 add_executable(hyperx_env_benchmarks env_steps.cpp)
 target_link_libraries(hyperx_env_benchmarks PRIVATE hyperx_benchmark_options)
+
+# The MuJoCo tasks' rows, where MuJoCo was found: their environments and physics in
+# hyperx_env_benchmarks, their training loops in a second translation unit of
+# hyperx_training_benchmarks.
+if(HYPERX_HAVE_MUJOCO)
+  target_sources(hyperx_training_benchmarks PRIVATE training_fps_mujoco.cpp)
+  foreach(target hyperx_training_benchmarks hyperx_env_benchmarks)
+    target_link_libraries(${target} PRIVATE mujoco::mujoco)
+    target_compile_definitions(${target} PRIVATE HYPERX_HAVE_MUJOCO)
+  endforeach()
+endif()
 
 # Eigen GEMM against OpenBLAS sgemm at the same shapes: the evidence for not depending on an
 # external BLAS. Optional, built only where OpenBLAS (Debian: libopenblas-dev) is installed.

@@ -8,43 +8,13 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
-#include <memory>
 
-#include "hyperx/agent.hpp"
 #include "hyperx/core/allocator.hpp"
+#include "training_loop.hpp"
 
 namespace {
 
-template <class A>
-void BM_Training(benchmark::State& state, hyperx::train::AgentConfig (*preset)()) {
-  hyperx::train::AgentConfig config = preset();
-  A agent(config, 73);
-  // Warm-up: precollect, the bonus fit, and a few real updates so buffers are non-trivial.
-  while (agent.frames() < double(config.run.precollect_len) || agent.iteration() < 4)
-    (void)agent.iterate();
-  hyperx::train::PhaseTimes times;
-  double frames = 0;
-  for (auto _ : state) {
-    const hyperx::train::IterationStats st = agent.iterate();
-    benchmark::DoNotOptimize(st.ppo.loss);
-    times += st.times;
-    frames += double(config.run.num_processes * config.run.policy_num_steps);
-  }
-  const double total = times.total();
-  state.counters["frames/s"] = benchmark::Counter(frames, benchmark::Counter::kIsRate);
-  state.counters["rollout%"] = 100 * times.rollout / total;
-  state.counters["bonus%"] = 100 * times.bonus / total;
-  state.counters["ppo%"] = 100 * times.ppo / total;
-  state.counters["vae%"] = 100 * times.vae / total;
-  state.counters["rnd%"] = 100 * times.rnd / total;
-}
-
 using namespace hyperx;
-
-// One function per (preset, method): the benchmark names are the report's row names.
-#define HYPERX_TRAINING_BENCHMARK(name, agent, preset)                      \
-  void name(benchmark::State& state) { BM_Training<agent>(state, preset); } \
-  BENCHMARK(name)->Unit(benchmark::kMillisecond)->MinTime(3.0)
 
 HYPERX_TRAINING_BENCHMARK(treasure_mountain_hyperx, HyperXAgent<env::TreasureMountain>,
                           presets::treasure_mountain);

@@ -31,6 +31,13 @@ target_include_directories(hyperx_trainers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hyperx_trainers
   PUBLIC hyperx::hyperx
   PRIVATE hyperx_project_options nlohmann_json::nlohmann_json)
+# The MuJoCo tasks, where MuJoCo was found (the programs then know --env sparse_cheetah_dir and
+# sparse_ant_goal; without it they name the missing package).
+if(HYPERX_HAVE_MUJOCO)
+  target_sources(hyperx_trainers PRIVATE train_sparse_cheetah_dir.cpp train_sparse_ant_goal.cpp)
+  target_link_libraries(hyperx_trainers PUBLIC mujoco::mujoco)
+  target_compile_definitions(hyperx_trainers PUBLIC HYPERX_HAVE_MUJOCO)
+endif()
 
 # The trainer runs where it is built, like the benchmarks: -march=native lets Eigen use the
 # machine's vector units (AVX2/AVX-512 instead of SSE2: the GEMMs run 2-4x faster).

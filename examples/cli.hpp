@@ -35,6 +35,11 @@ inline const std::vector<Choice>& methods() {
       {"humplik",
        "Humplik et al. 2019: the belief learned by predicting the true task (HumplikAgent, "
        "presets::humplik)"},
+      {"belief_oracle",
+       "the environment's exact belief instead of a VAE, with the hyper-state bonus "
+       "(BeliefOracleAgent, presets::belief_oracle; sparse_cheetah_dir only)"},
+      {"belief_oracle_no_bonus",
+       "the belief oracle without a bonus (BeliefOracleNoBonusAgent; sparse_cheetah_dir only)"},
   };
   return m;
 }
@@ -96,6 +101,16 @@ void note_resumed(const std::filesystem::path& dir);
 int run_treasure_mountain(const Options& o);
 int run_gridworld(const Options& o);
 int run_point_robot(const Options& o);
+int run_sparse_cheetah_dir(const Options& o);  // built with MuJoCo only
+int run_sparse_ant_goal(const Options& o);     // built with MuJoCo only
+
+/// Whether this build has the MuJoCo tasks.
+inline constexpr bool have_mujoco =
+#ifdef HYPERX_HAVE_MUJOCO
+    true;
+#else
+    false;
+#endif
 
 /// Dispatches on o.env.
 inline int run(const Options& o) {
@@ -103,6 +118,15 @@ inline int run(const Options& o) {
   if (o.env == "treasure_mountain") return run_treasure_mountain(o);
   if (o.env == "gridworld") return run_gridworld(o);
   if (o.env == "point_robot") return run_point_robot(o);
+  if (o.env == "sparse_cheetah_dir" || o.env == "sparse_ant_goal") {
+    if constexpr (have_mujoco) {
+      return o.env == "sparse_cheetah_dir" ? run_sparse_cheetah_dir(o) : run_sparse_ant_goal(o);
+    } else {
+      throw Error("--env " + o.env +
+                  ": this build has no MuJoCo (install Debian's libmujoco-dev and configure "
+                  "again)");
+    }
+  }
   (void)presets::by_name(o.env);  // throws, listing the names
   throw Error("no driver for environment '" + o.env + "'");
 }

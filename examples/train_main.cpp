@@ -37,8 +37,13 @@ void list() {
   std::printf("\nFields a method sets in the preset (the others train with it as it is):\n");
   for (const auto& m : cli::methods())
     for (const auto& p : presets) {
-      const auto base = train::describe(p.make()),
-                 own = train::describe(presets::by_name(p.name, m.name));
+      train::AgentConfig config;
+      try {
+        config = presets::by_name(p.name, m.name);
+      } catch (const Error&) {
+        continue;  // the method does not apply to this environment (the belief oracle)
+      }
+      const auto base = train::describe(p.make()), own = train::describe(config);
       std::string changed;
       for (std::size_t i = 0; i < base.size(); ++i)
         if (own[i].value != base[i].value) changed += " " + own[i].name + "=" + own[i].value;

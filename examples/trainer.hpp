@@ -19,6 +19,10 @@
 #include <hyperx/viz/plot.hpp>
 #include <hyperx/viz/scenes.hpp>
 
+#ifdef HYPERX_HAVE_MUJOCO
+#include <hyperx/env/mujoco.hpp>
+#endif
+
 #include "cli.hpp"
 
 namespace hyperx::cli {
@@ -42,6 +46,18 @@ inline viz::Svg scene(const env::SparsePointRobot& e, const Vector<double>& task
   return viz::point_robot_scene(task, e.options().goal_radius, paths, title);
 }
 
+#ifdef HYPERX_HAVE_MUJOCO
+inline viz::Svg scene(const env::SparseHalfCheetahDir& e, const Vector<double>& task,
+                      const std::vector<Matrix<double>>& paths, const std::string& title) {
+  return viz::cheetah_dir_scene(task(0), e.options().sparse_dist, double(e.max_episode_steps()),
+                                paths, title);
+}
+inline viz::Svg scene(const env::SparseAntGoal& e, const Vector<double>& task,
+                      const std::vector<Matrix<double>>& paths, const std::string& title) {
+  return viz::ant_goal_scene(task, e.options().goal_radius, e.options().task_radius, paths, title);
+}
+#endif
+
 /// One path of positions (2 x n) per MDP episode of a recorded meta-episode. Observations may
 /// carry more entries than the position (the treasure hint, the BAMDP's done flag): the first
 /// two are the position. Every MDP episode starts where the meta-episode did (the environments
@@ -60,6 +76,23 @@ inline std::vector<Matrix<double>> episode_paths(const train::EpisodeRecord& r) 
       m.col(Index(i) + 1) = r.observations.col(cols[i]).head(2);
     paths.push_back(std::move(m));
   }
+  return paths;
+}
+
+/// The paths a scene draws: positions, or for HalfCheetahDir the torso's x against the step.
+template <class Env>
+std::vector<Matrix<double>> scene_paths(const Env& e, const train::EpisodeRecord& r) {
+  std::vector<Matrix<double>> paths = episode_paths(r);
+#ifdef HYPERX_HAVE_MUJOCO
+  if constexpr (std::is_base_of_v<env::HalfCheetahDir, Env>) {
+    for (Matrix<double>& p : paths) {
+      p.row(1) = RowVector<double>::LinSpaced(p.cols(), 0.0, double(p.cols() - 1));
+      (void)e;
+    }
+  }
+#else
+  (void)e;
+#endif
   return paths;
 }
 
@@ -83,8 +116,9 @@ void write_rollouts(const Agent& agent, const train::EvalReport& rep, const fs::
     const train::EpisodeRecord& r = rep.records[j];
     const std::string title =
         caption + " task " + std::to_string(j) + ": " + returns_text(rep, Index(j));
-    write_atomically(dir / ("task" + std::to_string(j) + ".svg"),
-                     scene(agent.prototype(), r.task, episode_paths(r), title).str());
+    write_atomically(
+        dir / ("task" + std::to_string(j) + ".svg"),
+        scene(agent.prototype(), r.task, scene_paths(agent.prototype(), r), title).str());
   }
 }
 
@@ -364,6 +398,17 @@ int run_on(const Options& o) {
   if (o.method == "varibad_state_novelty") return drive<VariBadStateNoveltyAgent<Env>>(o);
   if (o.method == "rl2") return drive<Rl2Agent<Env>>(o);
   if (o.method == "humplik") return drive<HumplikAgent<Env>>(o);
+  if (o.method == "belief_oracle" || o.method == "belief_oracle_no_bonus") {
+    if constexpr (env::HasBelief<Env>) {
+      if (o.method == "belief_oracle") return drive<BeliefOracleAgent<Env>>(o);
+      return drive<BeliefOracleNoBonusAgent<Env>>(o);
+    } else {
+      throw Error("--method " + o.method +
+                  ": needs an environment with an exact belief "
+                  "(sparse_cheetah_dir), got '" +
+                  o.env + "'");
+    }
+  }
   check_method(o.method);  // throws, listing the names
   return 2;
 }

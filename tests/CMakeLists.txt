@@ -37,6 +37,13 @@ hyperx_add_test(hyperx_env_tests
   env/test_bamdp.cpp
   viz/test_png.cpp)
 
+# env/mujoco: the MuJoCo tasks (models, rewards, contact forces, determinism, bad actions) and
+# the belief oracle in the agent. Only where MuJoCo was found.
+if(HYPERX_HAVE_MUJOCO)
+  hyperx_add_test(hyperx_mujoco_tests env/test_mujoco.cpp agent/test_belief_oracle.cpp)
+  target_link_libraries(hyperx_mujoco_tests PRIVATE mujoco::mujoco)
+endif()
+
 # vae/: the belief model (encoder, decoders, ELBO, buffer).
 hyperx_add_test(hyperx_vae_tests vae/test_vae.cpp vae/test_vae_learning.cpp)
 
@@ -123,6 +130,8 @@ hyperx_concept_case(environment_without_reset
   [[hyperx::Environment: needs `Vector<double> reset\(\)` returning the first observation]])
 hyperx_concept_case(environment_discrete_with_int_action
   [[hyperx::Environment: a Discrete action space needs `using Action = Index`]])
+hyperx_concept_case(belief_oracle_without_belief
+  [[hyperx::Agent: a belief oracle needs an environment with an exact belief \(env::HasBelief]])
 
 # cli/: hyperx-train and hyperx-eval end to end (kill and resume, bad input, --list). They are
 # registered by examples/CMakeLists.txt, which defines the programs and is configured after this.

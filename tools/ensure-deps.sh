@@ -10,6 +10,7 @@ HYPERX_DEPS=(
   nlohmann-json3-dev        # tests: PyTorch fixtures are JSON
   libbenchmark-dev          # kernel benchmarks
   libcli11-dev              # the trainer CLI (examples/)
+  libmujoco-dev             # the MuJoCo tasks (optional for the core headers)
 )
 
 missing=()

@@ -9,7 +9,8 @@
 #
 # Budgets (frames per run) can be set from the environment; with the defaults, 3 seeds take about
 # 1.5 hours on 2 cores (seeds 4 and 5 of the two 1e7 Treasure Mountain lines: 20 minutes
-# more). The paper's budgets: TM_FRAMES=8e7 GRID_FRAMES=1e8 PR_FRAMES=5e7.
+# more). The paper's budgets: TM_FRAMES=8e7 GRID_FRAMES=1e8 PR_FRAMES=5e7 (and the MuJoCo
+# tasks' CHEETAH_FRAMES=3e7 ANT_FRAMES=4e8).
 # Lines may carry a fifth field, a `--set key=value` for a variant with one of the authors'
 # code values where the seed's table differs (docs/training.md); its directory name ends in
 # `_<key><value>`. ONLY restricts the table to a comma-separated list of <env>_<method> names, e.g.
@@ -25,6 +26,11 @@ TM_FRAMES=${TM_FRAMES:-1e7}
 TM_ABLATION_FRAMES=${TM_ABLATION_FRAMES:-3e6}
 GRID_FRAMES=${GRID_FRAMES:-3e6}
 PR_FRAMES=${PR_FRAMES:-3e6}
+# The MuJoCo tasks (a build with MuJoCo): Sparse HalfCheetahDir at the seed's 3e7 (C.5) with
+# HyperX, VariBAD and the belief oracle with and without its bonus; Sparse AntGoal at a reduced
+# budget (the paper: 4e8). 0 leaves a task out.
+CHEETAH_FRAMES=${CHEETAH_FRAMES:-3e7}
+ANT_FRAMES=${ANT_FRAMES:-0}
 
 if [ ! -x "$TRAIN" ]; then
   source tools/ensure-deps.sh
@@ -52,6 +58,16 @@ runs() {
     echo "gridworld varibad $GRID_FRAMES $s"
     echo "point_robot hyperx $PR_FRAMES $s"
     echo "point_robot varibad $PR_FRAMES $s"
+    if [ "$CHEETAH_FRAMES" != 0 ]; then
+      echo "sparse_cheetah_dir hyperx $CHEETAH_FRAMES $s"
+      echo "sparse_cheetah_dir varibad $CHEETAH_FRAMES $s"
+      echo "sparse_cheetah_dir belief_oracle $CHEETAH_FRAMES $s"
+      echo "sparse_cheetah_dir belief_oracle_no_bonus $CHEETAH_FRAMES $s"
+    fi
+    if [ "$ANT_FRAMES" != 0 ]; then
+      echo "sparse_ant_goal hyperx $ANT_FRAMES $s"
+      echo "sparse_ant_goal varibad $ANT_FRAMES $s"
+    fi
   done
 }
 

@@ -9,6 +9,7 @@
 #include "hyperx/bonus/hyperx.hpp"
 #include "hyperx/env.hpp"
 #include "hyperx/optim/adam.hpp"
+#include "hyperx/oracle/belief_oracle.hpp"
 #include "hyperx/rl2/rl2.hpp"
 #include "hyperx/train/agent.hpp"
 #include "hyperx/train/callbacks.hpp"
@@ -51,5 +52,16 @@ using Rl2Agent = Agent<rl2::Rl2<Scalar>, bonus::None<Scalar>, optim::Adam<Scalar
 /// The VariBAD agent with a task decoder only (configure with presets::humplik).
 template <class Env, class Scalar = float>
 using HumplikAgent = VariBadAgent<Env, Scalar>;
+
+/// The belief oracle (appendix B.4, Fig. 9A): the environment's exact belief (env::HasBelief)
+/// instead of a VAE, with the hyper-state bonus on (state[state_expl_idx], belief), annealed.
+template <class Env, class Scalar = float>
+using BeliefOracleAgent =
+    Agent<oracle::BeliefOracle<Scalar>, bonus::HyperStateOnly<Scalar>, optim::Adam<Scalar>, Env>;
+
+/// The belief oracle without a bonus.
+template <class Env, class Scalar = float>
+using BeliefOracleNoBonusAgent =
+    Agent<oracle::BeliefOracle<Scalar>, bonus::None<Scalar>, optim::Adam<Scalar>, Env>;
 
 }  // namespace hyperx

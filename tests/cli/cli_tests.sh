@@ -3,7 +3,7 @@
 # examples/CMakeLists.txt).
 #
 #   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
-#                kill_resume|baselines|bad_input|list|results <hyperx-results>
+#                kill_resume|baselines|bad_input|list|results|mujoco <hyperx-results>
 set -euo pipefail
 
 TRAIN=$1
@@ -290,6 +290,49 @@ results)
   [[ -s $WORK/pictures/treasure_mountain_learning_curves.png ]] || fail "no learning curves"
   expect_error 2 "no runs with metrics" "$RESULTS" --runs "$WORK/pictures" --out "$WORK/p2"
   echo "PASS"
+  ;;
+
+mujoco)
+  # The MuJoCo tasks through the trainer: a small run of each is complete (metrics, curve,
+  # pictures, checkpoint) and a run stopped after its first evaluation resumes to the same
+  # metrics, curve and pictures. Sparse HalfCheetahDir with HyperX and the belief oracle,
+  # Sparse AntGoal (6 episodes per task) with HyperX.
+  mkdir -p "$WORK"
+  run_pair() {
+    local env=$1 method=$2 frames=$3
+    shift 3
+    local A=$WORK/$env-$method-A B=$WORK/$env-$method-B
+    rm -rf "$A" "$B"
+    "$TRAIN" --env "$env" --method "$method" --frames "$frames" --seed 5 --set "$@" --out "$A" \
+      >"$A.log"
+    grep -q "^done: $frames frames" "$A.log" || fail "$env $method did not finish: $(cat "$A.log")"
+    for f in config.json metrics.csv iterations.jsonl learning_curve.png checkpoint/agent.bin \
+      rollouts/task0.svg rollouts/task3.svg; do
+      [[ -s $A/$f ]] || fail "$A/$f is missing or empty"
+    done
+    grep -q "<polyline" "$A/rollouts/task0.svg" || fail "$env: rollouts/task0.svg has no path"
+    stop_at_first_row "$B" "$B.log1" "$TRAIN" --env "$env" --method "$method" --frames "$frames" \
+      --seed 5 --set "$@" --out "$B"
+    "$TRAIN" --resume "$B" >"$B.log2"
+    grep -q "^done: $frames frames" "$B.log2" || fail "$env $method resumed did not finish"
+    diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$B/metrics.csv") ||
+      fail "$env $method: metrics.csv of the resumed run differs"
+    cmp "$A/learning_curve.png" "$B/learning_curve.png" || fail "$env $method: curves differ"
+    cmp "$A/rollouts/task0.svg" "$B/rollouts/task0.svg" || fail "$env $method: pictures differ"
+    echo "ok: $env $method: $(rows "$A/metrics.csv") evaluations, resumed bit-exactly"
+  }
+  SMALL=(num_processes=4 policy_num_steps=50 eval_interval=4 save_interval=8 eval_tasks=2
+    policy_layers=[16] latent_dim=3 encoder_gru_hidden_size=16 reward_decoder_layers=[16]
+    layers_rpf_prior=[16] layers_rpf_predictor=[16] rpf_output_dim=8 rpf_batch_size=16
+    vae_batch_num_trajs=4 size_vae_buffer=20 ppo_num_minibatch=2 precollect_len=0)
+  run_pair sparse_cheetah_dir hyperx 4800 "${SMALL[@]}"
+  run_pair sparse_cheetah_dir belief_oracle 4800 "${SMALL[@]}" size_rpf_buffer=1000
+  run_pair sparse_ant_goal hyperx 4800 "${SMALL[@]}" num_processes=2 policy_num_steps=100 \
+    num_vae_updates=1 size_rpf_buffer=1000
+  grep -q '"env": "sparse_ant_goal"' "$WORK/sparse_ant_goal-hyperx-A/config.json" ||
+    fail "config.json lacks the environment"
+  expect_error 2 "needs an environment with an exact belief" "$TRAIN" --env treasure_mountain \
+    --method belief_oracle --frames 1000 --out "$WORK/oracle-tm"
   ;;
 
 *)

@@ -25,6 +25,7 @@
 #define HX_CASE_environment_without_serialize 9
 #define HX_CASE_environment_without_reset 10
 #define HX_CASE_environment_discrete_with_int_action 11
+#define HX_CASE_belief_oracle_without_belief 12
 
 #define HX_CAT2(a, b) a##b
 #define HX_CAT(a, b) HX_CAT2(a, b)
@@ -176,7 +177,13 @@ using Env = Environment<env::MultiStageGridWorld, int>;
 using Env = Environment<env::TreasureMountain>;
 #endif
 
+#if HX_IS(belief_oracle_without_belief)
+// The belief oracle reads env.belief(), which Treasure Mountain does not have.
+using TestAgent = Agent<oracle::BeliefOracle<float>, bonus::None<float>, optim::Adam<float>,
+                        env::TreasureMountain>;
+#else
 using TestAgent = Agent<BeliefModel<>, BonusModel<>, Optimizer<>, Env>;
+#endif
 
 #if HX_IS(control)
 // Every member function of the Agent, for both kinds of action space, and its member

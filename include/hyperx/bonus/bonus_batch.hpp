@@ -26,7 +26,7 @@ struct BonusBatch {
   [[nodiscard]] Index size() const { return next_states.cols(); }
   /// The belief as one vector per column: [mean; logvar].
   [[nodiscard]] Matrix<Scalar> belief_vectors() const {
-    Matrix<Scalar> b(beliefs.mean.rows() * 2, beliefs.mean.cols());
+    Matrix<Scalar> b(beliefs.mean.rows() + beliefs.logvar.rows(), beliefs.mean.cols());
     b << beliefs.mean, beliefs.logvar;
     return b;
   }

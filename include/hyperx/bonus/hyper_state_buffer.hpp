@@ -19,6 +19,8 @@ class HyperStateBuffer {
 
   [[nodiscard]] Index size() const { return size_; }
   [[nodiscard]] Index capacity() const { return capacity_; }
+  [[nodiscard]] Index state_dim() const { return states_.rows(); }
+  [[nodiscard]] Index belief_dim() const { return beliefs_.rows(); }
 
   /// Appends every column of (states, beliefs); the oldest are overwritten first.
   void add(const MatrixRef<Scalar>& states, const MatrixRef<Scalar>& beliefs) {

@@ -21,7 +21,8 @@ enum class NoveltyOf { HyperState, State, Belief };
 /// the beliefs recomputed by the current encoder, as the reference does: floor(sqrt(batch))
 /// steps from each of floor(batch / floor(sqrt(batch))) trajectories (11 x 11 = 121 for 128).
 /// Otherwise (no model, beliefs from an oracle, or a model without a buffer such as RL2), on
-/// rpf_batch_size hyper-states drawn uniformly from a ring of the last size_rpf_buffer seen.
+/// rpf_batch_size hyper-states drawn uniformly from a ring of the last size_rpf_buffer seen
+/// (their state_expl_idx entries only: the oracle's ring of 10^7 keeps 3 numbers each).
 template <class Scalar, NoveltyOf What>
 class Novelty {
  public:
@@ -33,7 +34,7 @@ class Novelty {
       : config_(c),
         state_idx_(state_indices(c, d)),
         rnd_(c, part_dims(c, d), seed),
-        seen_(c.size_rpf_buffer, d.state_dim, std::max<Index>(d.belief_dim, 1)) {
+        seen_(c.size_rpf_buffer, Index(state_idx_.size()), std::max<Index>(d.belief_dim, 1)) {
     detail::require(What == NoveltyOf::State || d.belief_dim > 0, "Novelty(", name,
                     "): the belief dimension must be positive, got ", d.belief_dim);
     belief_dim_ = d.belief_dim;
@@ -52,15 +53,16 @@ class Novelty {
   template <class Model>
   BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng&) {
     const Matrix<Scalar> beliefs = batch.belief_vectors();
-    const InputParts<Scalar> x = parts(batch.next_states, beliefs);
+    const Matrix<Scalar> states = select(batch.next_states);
+    const InputParts<Scalar> x = parts(states, beliefs);
     rnd_.update_normalisation(x);
     // Without a replaying model the predictor trains on the hyper-states seen; with one it
     // trains on the model's buffer (re-encoded), so keeping them would only cost memory.
     if (!replays(model)) {
       if (belief_dim_ > 0)
-        seen_.add(batch.next_states, beliefs);
+        seen_.add(states, beliefs);
       else
-        seen_.add(batch.next_states, Matrix<Scalar>::Zero(1, batch.size()));
+        seen_.add(states, Matrix<Scalar>::Zero(1, batch.size()));
     }
     BonusValue<Scalar> v;
     v.total = rnd_.bonus(x);
@@ -82,6 +84,7 @@ class Novelty {
         const Index per_traj = std::max<Index>(1, Index(std::sqrt(double(config_.rpf_batch_size))));
         const Index trajs = std::max<Index>(1, config_.rpf_batch_size / per_traj);
         model->replay_hyper_states(trajs, per_traj, rng, s, bel);
+        s = select(s);
       }
     } else {
       detail::require(seen_.size() > 0, "Novelty(", name, ")::update: no hyper-states seen yet");
@@ -133,12 +136,17 @@ class Novelty {
     if (What == NoveltyOf::State) return {s};
     return {d.belief_dim};
   }
-  [[nodiscard]] InputParts<Scalar> parts(const Matrix<Scalar>& states,
-                                         const Matrix<Scalar>& beliefs) const {
+  /// The state entries the bonus sees (state_expl_idx; all by default).
+  [[nodiscard]] Matrix<Scalar> select(const Matrix<Scalar>& states) const {
     Matrix<Scalar> s(Index(state_idx_.size()), states.cols());
     for (std::size_t r = 0; r < state_idx_.size(); ++r) s.row(Index(r)) = states.row(state_idx_[r]);
-    if (What == NoveltyOf::HyperState) return {s, beliefs};
-    if (What == NoveltyOf::State) return {s};
+    return s;
+  }
+  /// The RND's input parts from selected states and beliefs.
+  [[nodiscard]] InputParts<Scalar> parts(const Matrix<Scalar>& states,
+                                         const Matrix<Scalar>& beliefs) const {
+    if (What == NoveltyOf::HyperState) return {states, beliefs};
+    if (What == NoveltyOf::State) return {states};
     return {beliefs};
   }
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <concepts>
+#include <cstdint>
 #include <optional>
 #include <utility>
 
@@ -77,6 +78,13 @@ concept HasTaskIds = Environment<E> && requires(const E ce) {
 template <class E>
 concept HasBelief = Environment<E> && requires(const E ce) {
   { ce.belief() } -> std::convertible_to<Vector<double>>;
+};
+
+/// Optional: randomness of its own besides the task (the MuJoCo tasks' reset noise), seeded
+/// per environment by VecEnv so that copies of one prototype differ.
+template <class E>
+concept SeedsNoise = requires(E e, std::uint64_t seed) {
+  e.seed(seed);
 };
 
 template <class E>

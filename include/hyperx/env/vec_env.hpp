@@ -26,6 +26,9 @@ struct VecStep {
   RowVector<double> time_limit;  ///< 1 where the MDP episode was truncated ("bad transition")
   Matrix<double> tasks;          ///< the task each step was taken in
   Matrix<double> next_tasks;     ///< the task of the next step (new where done)
+  /// Environments with an exact belief (HasBelief) only: the belief after the step, before
+  /// any reset, and the one to act from next (the prior where done).
+  Matrix<double> beliefs, next_beliefs;
   std::vector<StepInfo> infos;
 };
 
@@ -55,6 +58,9 @@ class VecEnv {
     for (Index i = 0; i < num_envs; ++i) {
       envs_.emplace_back(make(i), options.episodes_per_task, flag);
       rngs_.push_back(root.stream(static_cast<std::uint64_t>(i)));
+      // Environments with noise of their own (the MuJoCo tasks' reset noise) get one
+      // stream each, derived from the task stream.
+      if constexpr (SeedsNoise<E>) envs_.back().env().seed(rngs_.back().stream(1)());
     }
   }
 
@@ -80,6 +86,13 @@ class VecEnv {
       obs.col(i) = envs_[std::size_t(i)].reset(rngs_[std::size_t(i)]);
     });
     return obs;
+  }
+
+  /// The current belief of every environment (belief_dim x N; HasBelief only).
+  [[nodiscard]] Matrix<double> beliefs() const requires HasBelief<E> {
+    Matrix<double> b(envs_.front().env().belief().size(), num_envs());
+    for (Index i = 0; i < num_envs(); ++i) b.col(i) = envs_[std::size_t(i)].env().belief();
+    return b;
   }
 
   /// The current task of every environment (task_dim x N).
@@ -111,6 +124,11 @@ class VecEnv {
     out.infos.resize(std::size_t(n));
     out.next_observations.resize(observation_dim(), n);
     out.next_tasks.resize(task_dim(), n);
+    if constexpr (HasBelief<E>) {
+      const Index b = envs_.front().env().belief().size();
+      out.beliefs.resize(b, n);
+      out.next_beliefs.resize(b, n);
+    }
     pool_->parallel_for(n, [&](Index i) {
       auto& env = envs_[std::size_t(i)];
       BamdpStep s = env.step(action_of(actions, i));
@@ -120,8 +138,10 @@ class VecEnv {
       out.done_mdp(i) = s.done_mdp;
       out.time_limit(i) = s.time_limit;
       out.tasks.col(i) = s.info.task;
+      if constexpr (HasBelief<E>) out.beliefs.col(i) = env.env().belief();
       out.next_observations.col(i) = s.done ? env.reset(rngs_[std::size_t(i)]) : s.observation;
       out.next_tasks.col(i) = env.env().task();
+      if constexpr (HasBelief<E>) out.next_beliefs.col(i) = env.env().belief();
       out.infos[std::size_t(i)] = std::move(s.info);
     });
     return out;

@@ -76,6 +76,8 @@ class Agent {
   static constexpr bool has_bonus = !std::is_same_v<BonusModel, bonus::None<Scalar>>;
   /// Whether the belief model learns from the policy loss (RL2) rather than on its own.
   static constexpr bool trains_through_policy = rl::LatentEncoder<Encoder, Scalar>;
+  /// Whether the belief is the environment's exact one (the belief oracle) rather than inferred.
+  static constexpr bool reads_environment_belief = train::ReadsEnvironmentBelief<Encoder>;
 
   /// Builds every part from `config` (validated; an invalid field throws hyperx::Error naming
   /// it) and `seed`; `prototype` is the environment copied into every process.
@@ -96,14 +98,14 @@ class Agent {
                                                  .clip = config_.policy.norm_rew_clip_param}),
         bonus_(config_.bonus,
                {.state_dim = venv_.observation_dim(),
-                .belief_dim = 2 * config_.vae.latent_dim,
+                .belief_dim = belief_size(config_),
                 .num_envs = config_.run.num_processes},
                Rng(seed).stream(2)()),
         act_rng_(Rng(seed).stream(4)),
         update_rng_(Rng(seed).stream(5)) {
     obs_ = venv_.reset();
     tasks_ = venv_.tasks();
-    belief_ = vae_.prior(config_.run.num_processes);
+    belief_ = prior_of(venv_, config_.run.num_processes);
     hidden_ = Matrix<Scalar>::Zero(vae_.hidden_size(), config_.run.num_processes);
     storage_.set_initial_inputs(inputs(obs_, belief_, tasks_));
   }
@@ -184,7 +186,7 @@ class Agent {
 
       // b_{t+1}: one encoder step from (a_t, s_{t+1}, r_{t+1}); the posterior that has seen
       // the step is what the bonus scores, also where the meta-episode just ended.
-      vae_.step(a.actions, next, r, hidden_, posterior_);
+      next_belief(a.actions, next, r, s, hidden_, posterior_);
       mean_sum += double(posterior_.mean.sum());
       logvar_sum += double(posterior_.logvar.sum());
       vae_.observe(prev, a.actions, r, next, s.done, s.tasks.template cast<Scalar>(),
@@ -201,7 +203,9 @@ class Agent {
       }
       // Where the meta-episode ended the task changed: the belief restarts at the prior.
       belief_ = posterior_;
-      if (s.done.any()) {
+      if constexpr (reads_environment_belief) {
+        vae_.from_environment(s.next_beliefs, belief_);
+      } else if (s.done.any()) {
         vae_.reset_hidden(hidden_, s.done);
         const vae::Belief<Scalar> prior = vae_.prior(1);
         for (Index i = 0; i < N; ++i)
@@ -261,7 +265,7 @@ class Agent {
     Rng rng(seed);
     Matrix<double> obs = envs.reset();
     Matrix<double> task = envs.tasks();
-    vae::Belief<Scalar> belief = vae_.prior(tasks), post;
+    vae::Belief<Scalar> belief = prior_of(envs, tasks), post;
     Matrix<Scalar> hidden = Matrix<Scalar>::Zero(vae_.hidden_size(), tasks);
     train::EvalReport rep;
     rep.frames = frames_;
@@ -280,8 +284,8 @@ class Agent {
     for (Index step = 0; step < envs.horizon(); ++step) {
       const auto a = policy_.act(inputs(obs, belief, task), rng, /*deterministic=*/true);
       const env::VecStep s = envs.step(a.env_actions.template cast<double>());
-      vae_.step(a.actions, s.observations.template cast<Scalar>(),
-                s.rewards.template cast<Scalar>(), hidden, post);
+      next_belief(a.actions, s.observations.template cast<Scalar>(),
+                  s.rewards.template cast<Scalar>(), s, hidden, post);
       belief = post;
       for (Index j = 0; j < tasks; ++j) {
         const Index e = std::min(episode[std::size_t(j)], k - 1);
@@ -354,6 +358,7 @@ class Agent {
     else
       c.vae.action_dim = e.action_space().dim();
     c.vae.task_dim = e.task_dim();
+    if constexpr (reads_environment_belief) c.vae.latent_dim = probe.env().belief().size();
     if constexpr (env::HasTaskIds<Env>) c.vae.num_tasks = e.num_tasks();
     c.vae.squash_actions = c.policy.norm_actions_post_sampling;
     c.vae.validate();
@@ -382,7 +387,7 @@ class Agent {
     if (p.pass_state_to_policy)
       pc.state = {v.observation_dim(), p.norm_state_for_policy, p.policy_state_embedding_dim};
     if (p.pass_latent_to_policy)
-      pc.latent = {2 * c.vae.latent_dim, p.norm_latent_for_policy, p.policy_latent_embedding_dim};
+      pc.latent = {belief_size(c), p.norm_latent_for_policy, p.policy_latent_embedding_dim};
     if (p.pass_task_to_policy)
       pc.task = {v.task_dim(), p.norm_task_for_policy, p.policy_task_embedding_dim};
     pc.layers = p.policy_layers;
@@ -398,6 +403,36 @@ class Agent {
     return pc;
   }
 
+  /// The length of the belief vector the policy and the bonus see: (mean, logvar) of the
+  /// latent, or the environment's belief for an oracle.
+  static Index belief_size(const train::AgentConfig& c) {
+    return reads_environment_belief ? c.vae.latent_dim : 2 * c.vae.latent_dim;
+  }
+
+  /// b_0 of n fresh meta-episodes: the belief model's prior, or the environments' own belief
+  /// after their reset for an oracle.
+  vae::Belief<Scalar> prior_of(const env::VecEnv<Env>& envs, Index n) const {
+    if constexpr (reads_environment_belief) {
+      vae::Belief<Scalar> b;
+      vae_.from_environment(envs.beliefs(), b);
+      return b;
+    } else {
+      (void)envs;
+      return vae_.prior(n);
+    }
+  }
+
+  /// b_{t+1} after the step s: one encoder step from (a_t, s_{t+1}, r_{t+1}), or the
+  /// environments' belief after the step for an oracle.
+  void next_belief(const Matrix<Scalar>& actions, const Matrix<Scalar>& next,
+                   const Matrix<Scalar>& rewards, const env::VecStep& s, Matrix<Scalar>& hidden,
+                   vae::Belief<Scalar>& out) const {
+    if constexpr (reads_environment_belief)
+      vae_.from_environment(s.beliefs, out);
+    else
+      vae_.step(actions, next, rewards, hidden, out);
+  }
+
   /// The policy's inputs from observations, beliefs and tasks (one column per environment).
   rl::PolicyInput<Scalar> inputs(const Matrix<double>& obs, const vae::Belief<Scalar>& b,
                                  const Matrix<double>& tasks) const {
@@ -405,7 +440,7 @@ class Agent {
     const rl::PolicyConfig& pc = policy_.config();
     if (pc.state.dim > 0) in.state = obs.template cast<Scalar>();
     if (pc.latent.dim > 0) {
-      in.latent.resize(2 * b.mean.rows(), b.mean.cols());
+      in.latent.resize(b.mean.rows() + b.logvar.rows(), b.mean.cols());
       in.latent << b.mean, b.logvar;
     }
     if (pc.task.dim > 0) in.task = tasks.template cast<Scalar>();
@@ -421,7 +456,7 @@ class Agent {
     b.actions.resize(policy_.action_rows(), T * N);
     b.rewards.resize(1, T * N);
     b.beliefs.mean.resize(L, T * N);
-    b.beliefs.logvar.resize(L, T * N);
+    b.beliefs.logvar.resize(reads_environment_belief ? 0 : L, T * N);
     b.done.resize(T * N);
   }
 

@@ -64,6 +64,16 @@ concept BeliefEncoder = requires {
   m.serialize(r);
 };
 
+/// Optional: a belief model whose belief is the environment's exact one (oracle::BeliefOracle
+/// over an env::HasBelief environment). The agent reads env.belief() after every step and
+/// reset and passes it to `from_environment(beliefs, out)`; the belief vector is `out.mean`,
+/// `out.logvar` has no rows.
+template <class M>
+concept ReadsEnvironmentBelief = requires(const M cm, const Matrix<double>& beliefs,
+                                          vae::Belief<typename M::scalar_type>& out) {
+  cm.from_environment(beliefs, out);
+};
+
 /// A first-order optimizer over one flat parameter vector: built from (size, Options) where
 /// Options has a learning rate `lr` (and `eps`, when it has one, is set from the PPO config);
 /// `step(values, grads)`; the learning rate can be read and changed (annealing); `serialize`
@@ -218,6 +228,10 @@ constexpr bool check_agent_parameters() {
     (void)check_optimizer<Opt, S>();
   }
   static_assert(env::check_environment<Env>());
+  if constexpr (encoder_ok)
+    static_assert(!ReadsEnvironmentBelief<Encoder> || env::HasBelief<Env>,
+                  "hyperx::Agent: a belief oracle needs an environment with an exact belief "
+                  "(env::HasBelief: `Vector<double> belief() const`)");
   return true;
 }
 

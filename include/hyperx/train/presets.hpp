@@ -149,6 +149,114 @@ inline train::AgentConfig point_robot() {
   return c;
 }
 
+/// Sparse HalfCheetahDir (seed C.2; the authors' config/sparse_cheetah_dir/cds_hyperx.py). The
+/// hyper-state bonus sees the torso's x only: state_expl_idx [0] in this 21-entry observation
+/// (the seed's table writes [17], the x position in a 20-entry layout that puts the torso
+/// position last; its text says "the x-axis").
+inline train::AgentConfig sparse_cheetah_dir() {
+  train::AgentConfig c;
+  c.env_name = "sparse_cheetah_dir";
+  auto& r = c.run;
+  r.num_frames = 3e7;  // seed C.5 (the code: 5e7)
+  r.num_processes = 16;
+  r.policy_num_steps = 200;
+  r.max_rollouts_per_task = 1;
+  r.precollect_len = 500;
+  r.num_vae_updates = 1;
+  r.eval_interval = 25;
+  r.save_interval = 500;
+  auto& p = c.policy;
+  p.policy_layers = {128, 128};
+  p.policy_state_embedding_dim = 32;
+  p.policy_latent_embedding_dim = 32;
+  p.norm_state_for_policy = true;
+  p.norm_latent_for_policy = false;
+  p.policy_gamma = 0.97;
+  p.policy_tau = 0.9;
+  p.norm_rew_clip_param = 10;
+  p.use_proper_time_limits = true;
+  c.ppo.lr = 7e-4;
+  c.ppo.clip_param = 0.1;
+  c.ppo.num_epochs = 2;
+  c.ppo.num_minibatch = 4;
+  c.ppo.entropy_coef = 1e-4;
+  c.ppo.anneal_lr = true;
+  auto& v = c.vae;
+  v.action_embedding_size = 16;
+  v.state_embedding_size = 32;
+  v.reward_embedding_size = 16;
+  v.latent_dim = 5;
+  v.decode_state = false;
+  v.normalise_rew_targets = false;  // not set in seed or code (the code's default: off)
+  v.rew_loss_coeff = 1.0;
+  v.kl_weight = 1.0;
+  v.vae_avg_elbo_terms = true;
+  v.vae_batch_num_trajs = 10;
+  v.size_vae_buffer = 10000;
+  auto& b = c.bonus;
+  b.weight_exploration_bonus_hyperstate = 1.0;  // seed (the code: 0.1)
+  b.weight_exploration_bonus_vae_error = 1.0;
+  b.intrinsic_rew_clip_rewards.reset();
+  b.size_rpf_buffer = 10000;
+  b.state_expl_idx = std::vector<Index>{0};  // seed [17] = x in its layout (see above)
+  return c;
+}
+
+/// Sparse AntGoal (seed C.3; args_sparse_ant_goal_hyperx.py): 6 episodes per task, the done
+/// flag appended (117 observation entries); the hyper-state bonus on the torso's (x, y).
+inline train::AgentConfig sparse_ant_goal() {
+  train::AgentConfig c;
+  c.env_name = "sparse_ant_goal";
+  auto& r = c.run;
+  r.num_frames = 4e8;
+  r.num_processes = 16;
+  r.policy_num_steps = 800;
+  r.max_rollouts_per_task = 6;
+  r.precollect_len = 50000;
+  r.num_vae_updates = 10;
+  r.eval_interval = 25;
+  r.save_interval = 500;
+  auto& p = c.policy;
+  p.policy_layers = {128, 128, 128};
+  p.policy_state_embedding_dim = 64;
+  p.policy_latent_embedding_dim = 64;
+  p.norm_state_for_policy = true;
+  p.norm_latent_for_policy = true;
+  p.norm_task_for_policy = true;
+  p.norm_actions_pre_sampling = true;
+  p.policy_gamma = 0.99;
+  p.policy_tau = 0.9;
+  p.norm_rew_clip_param = 10;
+  p.use_proper_time_limits = true;
+  c.ppo.lr = 3e-4;
+  c.ppo.clip_param = 0.1;
+  c.ppo.num_epochs = 2;
+  c.ppo.num_minibatch = 8;
+  c.ppo.entropy_coef = 1e-3;
+  c.ppo.anneal_lr = true;
+  auto& v = c.vae;
+  v.action_embedding_size = 16;  // seed (the code: 32, 64, 32)
+  v.state_embedding_size = 32;
+  v.reward_embedding_size = 16;
+  v.latent_dim = 5;  // seed (the code: 10)
+  v.decode_state = false;
+  v.normalise_rew_targets = false;
+  v.tbptt_stepsize = 200;
+  v.vae_subsample_elbos = 50;
+  v.vae_subsample_decodes = 50;
+  v.vae_avg_elbo_terms = true;
+  v.vae_batch_num_trajs = 10;
+  v.size_vae_buffer = 10000;
+  auto& b = c.bonus;
+  b.weight_exploration_bonus_hyperstate = 5.0;  // seed (the code: 0.01)
+  b.weight_exploration_bonus_vae_error = 1.0;   // seed (the code: 0.01)
+  b.rpf_update_frequency = 3;                   // seed (the code: 1)
+  b.intrinsic_rew_clip_rewards = 10.0;
+  b.size_rpf_buffer = 10000000;
+  b.state_expl_idx = std::vector<Index>{0, 1};
+  return c;
+}
+
 /// RL2 (Duan et al. 2016; Wang et al. 2016) on an environment preset: the recurrent core is
 /// the policy's only input (pass_state_to_policy false), its heads ReLU'd, no decoder, no
 /// ELBO, no precollection (the authors' disable_decoder, rlloss_through_encoder,
@@ -169,6 +277,24 @@ inline train::AgentConfig rl2(train::AgentConfig c) {
     v.latent_dim = 64;
     v.lr_vae = 7e-4;
     c.policy.policy_layers = {128};
+  } else if (c.env_name == "sparse_cheetah_dir") {  // cds_rl2.py
+    v.latent_dim = 128;
+    v.lr_vae = 3e-4;
+    c.ppo.lr = 3e-4;
+    c.policy.policy_latent_embedding_dim = 32;
+  } else if (c.env_name == "sparse_ant_goal") {  // args_sparse_ant_goal_rl2.py
+    v.latent_dim = 128;
+    v.lr_vae = 3e-4;
+    c.ppo.lr = 3e-4;
+    c.ppo.num_epochs = 1;
+    c.ppo.num_minibatch = 2;
+    c.ppo.anneal_lr = false;
+    c.run.policy_num_steps = 2400;
+    c.run.precollect_len = 5000;
+    c.policy.policy_layers = {128};
+    c.policy.policy_latent_embedding_dim.reset();
+    c.policy.norm_task_for_policy = false;
+    c.policy.norm_rew_clip_param = 100000;
   }
   return c;
 }
@@ -188,6 +314,32 @@ inline train::AgentConfig humplik(train::AgentConfig c) {
   return c;
 }
 
+/// The belief oracle (appendix B.4; cds_belief_oracle.py, whose values are used: the seed's
+/// table has no column for it): no VAE, the policy on the state and the environment's exact
+/// belief (each embedded to 32), the hyper-state bonus on (x, belief) with weight 5, prior
+/// scale 5, clip 10 and a ring of 10^7 hyper-states. Only for environments with an exact
+/// belief (sparse_cheetah_dir); throws hyperx::Error naming the environment otherwise.
+inline train::AgentConfig belief_oracle(train::AgentConfig c) {
+  detail::require(c.env_name == "sparse_cheetah_dir",
+                  "belief_oracle: needs an environment with an exact belief (sparse_cheetah_dir), "
+                  "got '",
+                  c.env_name, "'");
+  c.run.precollect_len = 0;  // no meta-learner, nothing to precollect for
+  c.run.num_vae_updates = 0;
+  c.policy.pass_latent_to_policy = true;  // the belief, in the latent slot
+  c.policy.norm_latent_for_policy = false;
+  c.policy.policy_latent_embedding_dim = 32;
+  c.vae.decode_reward = false;
+  c.vae.decode_state = false;
+  c.vae.decode_task = false;
+  auto& b = c.bonus;
+  b.weight_exploration_bonus_hyperstate = 5.0;
+  b.rpf_init_weight_scale = 5.0;
+  b.intrinsic_rew_clip_rewards = 10.0;
+  b.size_rpf_buffer = 10000000;
+  return c;
+}
+
 /// A preset by name.
 struct Preset {
   std::string name, description;
@@ -201,6 +353,14 @@ inline const std::vector<Preset>& all() {
       {"gridworld", "Multi-Stage GridWorld (seed C.1.2): goals G1, G2, G3 in order", gridworld},
       {"point_robot", "Sparse 2D Navigation (seed B.2): goal on a semicircle, 3 episodes",
        point_robot},
+      {"sparse_cheetah_dir",
+       "Sparse HalfCheetahDir (seed C.2; cds_hyperx.py; MuJoCo): run left or right, no "
+       "velocity reward within |x| < 5",
+       sparse_cheetah_dir},
+      {"sparse_ant_goal",
+       "Sparse AntGoal (seed C.3; args_sparse_ant_goal_hyperx.py; MuJoCo): reach a goal in a "
+       "disc of radius 3, paid within 0.75, 6 episodes",
+       sparse_ant_goal},
   };
   return presets;
 }
@@ -215,12 +375,15 @@ inline train::AgentConfig by_name(const std::string& name) {
   throw Error("unknown preset '" + name + "'; expected one of: " + names);
 }
 
-/// The preset of environment `env` for `method`: rl2 and humplik change it (above), the
-/// VariBAD-based methods use it as it is. Throws hyperx::Error for an unknown environment.
+/// The preset of environment `env` for `method`: rl2, humplik and the belief oracle change it
+/// (above), the VariBAD-based methods use it as it is. Throws hyperx::Error for an unknown
+/// environment.
 inline train::AgentConfig by_name(const std::string& env, const std::string& method) {
   train::AgentConfig c = by_name(env);
   if (method == "rl2") return rl2(std::move(c));
   if (method == "humplik") return humplik(std::move(c));
+  if (method == "belief_oracle" || method == "belief_oracle_no_bonus")
+    return belief_oracle(std::move(c));
   return c;
 }
 

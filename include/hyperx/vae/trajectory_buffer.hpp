@@ -2,6 +2,7 @@
 // running, unfinished one.
 #pragma once
 
+#include <algorithm>
 #include <numeric>
 #include <vector>
 
@@ -11,8 +12,10 @@
 namespace hyperx::vae {
 
 /// Holds up to `capacity` finished meta-episodes of at most `horizon` transitions, zero-padded,
-/// with their lengths, tasks and task ids; the oldest are overwritten first. `insert` appends one
-/// step of all N environments to their running trajectories and moves each one that finished
+/// with their lengths, tasks and task ids; the oldest are overwritten first. Storage grows with
+/// use (doubling) up to `capacity`, so a large capacity costs memory only once it is filled
+/// (the AntGoal preset's 10^4 meta-episodes of 1200 steps are 11 GB when full). `insert` appends
+/// one step of all N environments to their running trajectories and moves each one that finished
 /// (done) into the ring.
 template <class Scalar>
 class TrajectoryBuffer {
@@ -31,7 +34,7 @@ class TrajectoryBuffer {
     detail::require_positive("TrajectoryBuffer: state_dim", state_dim);
     detail::require_positive("TrajectoryBuffer: action_dim", action_dim);
     detail::require(task_dim >= 0, "TrajectoryBuffer: task_dim must be >= 0, got ", task_dim);
-    allocate(store_, capacity);
+    allocate(store_, std::min<Index>(capacity, initial_slots));
     allocate(running_, num_envs);
     lengths_.assign(std::size_t(capacity), 0);
     running_len_.assign(std::size_t(num_envs), 0);
@@ -114,7 +117,13 @@ class TrajectoryBuffer {
     ar("size", size_);
     ar("next", next_);
     if constexpr (!Archive::saving) {
-      bool ok = Index(lengths_.size()) == capacity_ && Index(store_.ids.size()) == capacity_ &&
+      const Index slots = store_.tasks.cols();
+      bool ok = Index(lengths_.size()) == capacity_ && slots <= capacity_ &&
+                Index(store_.ids.size()) == slots && store_.tasks.rows() == task_dim_ &&
+                store_.prev_obs.cols() == slots * horizon_ &&
+                store_.next_obs.cols() == slots * horizon_ &&
+                store_.actions.cols() == slots * horizon_ &&
+                store_.rewards.cols() == slots * horizon_ && size_ <= slots && next_ <= slots &&
                 Index(running_len_.size()) == n_ && Index(running_.ids.size()) == n_ &&
                 size_ >= 0 && size_ <= capacity_ && next_ >= 0 && next_ < capacity_;
       for (const auto* lengths : {&lengths_, &running_len_})
@@ -141,6 +150,23 @@ class TrajectoryBuffer {
     }
   };
 
+  static constexpr Index initial_slots = 64;
+
+  /// Doubles the ring's storage (at most to capacity) when the next slot is not there yet.
+  void grow() {
+    const Index slots = std::min(capacity_, std::max<Index>(2 * store_.tasks.cols(), next_ + 1));
+    Storage bigger;
+    allocate(bigger, slots);
+    const Index cols = store_.tasks.cols() * horizon_;
+    bigger.prev_obs.leftCols(cols) = store_.prev_obs;
+    bigger.next_obs.leftCols(cols) = store_.next_obs;
+    bigger.actions.leftCols(cols) = store_.actions;
+    bigger.rewards.leftCols(cols) = store_.rewards;
+    bigger.tasks.leftCols(store_.tasks.cols()) = store_.tasks;
+    std::copy(store_.ids.begin(), store_.ids.end(), bigger.ids.begin());
+    store_ = std::move(bigger);
+  }
+
   void allocate(Storage& s, Index count) {
     s.prev_obs = Matrix<Scalar>::Zero(state_dim_, count * horizon_);
     s.next_obs = Matrix<Scalar>::Zero(state_dim_, count * horizon_);
@@ -154,6 +180,7 @@ class TrajectoryBuffer {
   void finish(Index i) {
     const Index src = i * horizon_, dst = next_ * horizon_;
     const Index len = running_len_[std::size_t(i)];
+    if (next_ >= store_.tasks.cols()) grow();
     store_.prev_obs.middleCols(dst, horizon_) = running_.prev_obs.middleCols(src, horizon_);
     store_.actions.middleCols(dst, horizon_) = running_.actions.middleCols(src, horizon_);
     store_.rewards.middleCols(dst, horizon_) = running_.rewards.middleCols(src, horizon_);

@@ -1,6 +1,7 @@
 // Pictures of the paper's environments with the agent's path drawn over them.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <numbers>
 #include <string>
@@ -93,6 +94,50 @@ inline Svg point_robot_scene(const Vector<double>& goal, double goal_radius,
   }
   svg.circle(0, 0, 0.025, "black");
   if (!title.empty()) svg.text(-1.35, -0.32, title);
+  return svg;
+}
+
+/// HalfCheetahDir: the torso's x position (horizontal) against the step (vertical), one path
+/// (2 x n: x, step) per episode, the sparse zone |x| < sparse_dist shaded, the task's
+/// direction as an arrow.
+inline Svg cheetah_dir_scene(double direction, double sparse_dist, double horizon,
+                             const std::vector<Matrix<double>>& paths,
+                             const std::string& title = "") {
+  double reach = sparse_dist + 2;
+  for (const Matrix<double>& p : paths)
+    if (p.cols() > 0) reach = std::max(reach, p.row(0).cwiseAbs().maxCoeff() + 0.5);
+  const double top = horizon * 1.12;
+  Svg svg(-reach, reach, -0.04 * horizon, top, 720);
+  svg.rect(-sparse_dist, 0, 2 * sparse_dist, horizon, "#e8e8e8");
+  for (double x : {-sparse_dist, sparse_dist}) svg.line(x, 0, x, horizon, "#888888", 1.5);
+  svg.line(0, 0, 0, horizon, "#bbbbbb", 1);
+  const double tip = direction * (sparse_dist + 1.5);
+  svg.line(direction * sparse_dist, horizon * 1.04, tip, horizon * 1.04, "#2a9d3a", 4);
+  svg.cross(tip, horizon * 1.04, 0.15, "#2a9d3a");
+  for (std::size_t e = 0; e < paths.size(); ++e)
+    svg.polyline(paths[e], episode_colour(e), 2.5, 0.9);
+  if (!title.empty()) svg.text(-reach + 0.1, top - 0.02 * horizon, title, 13);
+  return svg;
+}
+
+/// AntGoal: the task disc (radius task_radius), the goal with its reward radius, and the
+/// torso's (x, y) path of each episode.
+inline Svg ant_goal_scene(const Vector<double>& goal, double goal_radius, double task_radius,
+                          const std::vector<Matrix<double>>& paths, const std::string& title = "") {
+  double reach = task_radius + 0.8;
+  for (const Matrix<double>& p : paths)
+    if (p.cols() > 0) reach = std::max(reach, p.cwiseAbs().maxCoeff() + 0.3);
+  Svg svg(-reach, reach, -reach, reach, 560);
+  svg.polyline(circle_points(task_radius), "#888888", 1.5, 0.6, "6,4");
+  svg.circle(goal(0), goal(1), goal_radius, "#7fd3e0", "none", 1, 0.45);
+  svg.cross(goal(0), goal(1), 0.12, "black");
+  for (std::size_t e = 0; e < paths.size(); ++e) {
+    svg.polyline(paths[e], episode_colour(e), 2, 0.85);
+    svg.text(-reach + 0.1, reach - 0.35 - 0.3 * double(e),
+             std::string("episode ") + std::to_string(e + 1), 12, episode_colour(e));
+  }
+  svg.circle(0, 0, 0.06, "black");
+  if (!title.empty()) svg.text(-reach + 0.1, -reach + 0.15, title, 12);
   return svg;
 }
 

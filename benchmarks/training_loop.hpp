@@ -1,0 +1,40 @@
+// The body of the training benchmarks (training_fps.cpp, training_fps_mujoco.cpp): frames per
+// second of Agent::iterate at a preset, with the share of each phase.
+#pragma once
+
+#include <benchmark/benchmark.h>
+
+#include "hyperx/agent.hpp"
+
+namespace hyperx::bench {
+
+template <class A>
+void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)()) {
+  hyperx::train::AgentConfig config = preset();
+  A agent(config, 73);
+  // Warm-up: precollect, the bonus fit, and a few real updates so buffers are non-trivial.
+  while (agent.frames() < double(config.run.precollect_len) || agent.iteration() < 4)
+    (void)agent.iterate();
+  hyperx::train::PhaseTimes times;
+  double frames = 0;
+  for (auto _ : state) {
+    const hyperx::train::IterationStats st = agent.iterate();
+    benchmark::DoNotOptimize(st.ppo.loss);
+    times += st.times;
+    frames += double(config.run.num_processes * config.run.policy_num_steps);
+  }
+  const double total = times.total();
+  state.counters["frames/s"] = benchmark::Counter(frames, benchmark::Counter::kIsRate);
+  state.counters["rollout%"] = 100 * times.rollout / total;
+  state.counters["bonus%"] = 100 * times.bonus / total;
+  state.counters["ppo%"] = 100 * times.ppo / total;
+  state.counters["vae%"] = 100 * times.vae / total;
+  state.counters["rnd%"] = 100 * times.rnd / total;
+}
+
+}  // namespace hyperx::bench
+
+// One function per (preset, method): the benchmark names are the report's row names.
+#define HYPERX_TRAINING_BENCHMARK(name, agent, preset)                                       \
+  void name(benchmark::State& state) { hyperx::bench::training_loop<agent>(state, preset); } \
+  BENCHMARK(name)->Unit(benchmark::kMillisecond)->MinTime(3.0)
