@@ -2,6 +2,8 @@
 // against the naive one, padding, the buffer, acting vs sequence encoding, and learning.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <hyperx/env.hpp>
 #include <hyperx/vae.hpp>
 
@@ -195,6 +197,47 @@ TEST(TrajectoryBuffer, StoresFinishedMetaEpisodesInARingAndSamplesDistinctOnes) 
   const auto running = buf.running();
   EXPECT_EQ(running.lengths, (std::vector<Index>{0, 0}));
   EXPECT_THROW(buf.insert(s, a, r, s, no, Matrix<float>::Zero(2, 2)), Error);
+}
+
+TEST(TrajectoryBuffer, GrowsWithUseAndACheckpointOfAGrownBufferRestoresIt) {
+  // Capacity 300 of 2-step meta-episodes from 2 environments: the storage starts small and
+  // doubles as trajectories arrive; a checkpoint taken after it grew loads into a fresh buffer
+  // (which has not) and samples the same batches.
+  const auto fill = [](TrajectoryBuffer<float>& buf, int steps) {
+    Matrix<float> s(1, 2), task(1, 2);
+    task << 1, 2;
+    for (int step = 0; step < steps; ++step) {
+      s << float(step), float(-step);
+      RowVector<double> done = RowVector<double>::Constant(2, step % 2 == 1 ? 1.0 : 0.0);
+      buf.insert(s, s, s, s, done, task);
+    }
+  };
+  TrajectoryBuffer<float> grown(300, 2, 2, 1, 1, 1);
+  fill(grown, 2 * 110);  // 220 finished meta-episodes: more than the first allocation
+  EXPECT_EQ(grown.size(), 220);
+  std::ostringstream out(std::ios::binary);
+  {
+    ArchiveWriter w(out);
+    w("buffer", grown);
+    w.finish();
+  }
+  TrajectoryBuffer<float> fresh(300, 2, 2, 1, 1, 1);
+  {
+    std::istringstream in(out.str(), std::ios::binary);
+    ArchiveReader r(in);
+    r("buffer", fresh);
+    r.finish();
+  }
+  EXPECT_EQ(fresh.size(), 220);
+  Rng a(3), b(3);
+  const auto x = grown.sample(50, a), y = fresh.sample(50, b);
+  EXPECT_EQ(x.rewards, y.rewards);
+  EXPECT_EQ(x.lengths, y.lengths);
+  // Both keep filling the same way, up to the capacity, and then overwrite the oldest.
+  fill(grown, 2 * 200);
+  fill(fresh, 2 * 200);
+  EXPECT_EQ(grown.size(), 300);
+  EXPECT_EQ(grown.sample(300, a).rewards, fresh.sample(300, b).rewards);
 }
 
 TEST(VaeEncoder, ActingStepByStepEqualsEncodingTheSequence) {

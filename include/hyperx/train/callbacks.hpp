@@ -101,7 +101,9 @@ class CsvLog {
     parts_ = Agent::bonus_type::part_names();
     if (agent.iteration() > 0 && std::filesystem::exists(path())) {
       callbacks_detail::truncate_log(path(), agent.iteration(), true);
-      header_written_ = true;
+      // The header comes with the first row: a run stopped before its first evaluation
+      // left an empty file, and the header is still to be written.
+      header_written_ = std::filesystem::file_size(path()) > 0;
     } else {
       std::ofstream(path(), std::ios::trunc);
     }

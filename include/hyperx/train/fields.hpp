@@ -112,7 +112,8 @@ void visit_fields(Config& c, Visitor&& v) {
   v("rpf_batch_size", b.rpf_batch_size, "hyper-states per predictor update");
   v("rpf_update_frequency", b.rpf_update_frequency, "iterations between predictor updates");
   v("size_rpf_buffer", b.size_rpf_buffer, "hyper-states kept (without re-encoding)");
-  v("state_expl_idx", b.state_expl_idx, "state dims the novelty bonus sees (none: all)");
+  v("state_expl_idx", b.state_expl_idx,
+    "observation entries the novelty bonuses see (none: all; cheetah [0] = x, ant [0, 1] = x, y)");
   v("intrinsic_rew_clip_rewards", b.intrinsic_rew_clip_rewards, "clip of each normalised bonus");
   v("weight_exploration_bonus_hyperstate", b.weight_exploration_bonus_hyperstate,
     "weight of the hyper-state novelty bonus");

@@ -110,6 +110,8 @@ class TrajectoryBuffer {
   /// position; the sizes are the constructor's and are checked (see core/archive.hpp).
   template <class Archive>
   void serialize(Archive& ar) {
+    // The ring's storage takes the checkpoint's size (it grows with use); checked below.
+    if constexpr (!Archive::saving) store_ = Storage{};
     ar("store", store_);
     ar("running", running_);
     ar("lengths", lengths_);
@@ -120,6 +122,8 @@ class TrajectoryBuffer {
       const Index slots = store_.tasks.cols();
       bool ok = Index(lengths_.size()) == capacity_ && slots <= capacity_ &&
                 Index(store_.ids.size()) == slots && store_.tasks.rows() == task_dim_ &&
+                store_.prev_obs.rows() == state_dim_ && store_.next_obs.rows() == state_dim_ &&
+                store_.actions.rows() == action_dim_ && store_.rewards.rows() == 1 &&
                 store_.prev_obs.cols() == slots * horizon_ &&
                 store_.next_obs.cols() == slots * horizon_ &&
                 store_.actions.cols() == slots * horizon_ &&
