@@ -97,26 +97,30 @@ inline Svg point_robot_scene(const Vector<double>& goal, double goal_radius,
   return svg;
 }
 
-/// HalfCheetahDir: the torso's x position (horizontal) against the step (vertical), one path
-/// (2 x n: x, step) per episode, the sparse zone |x| < sparse_dist shaded, the task's
-/// direction as an arrow.
+/// HalfCheetahDir: the torso's x position (horizontal) against the step (vertical, upwards),
+/// one path (2 x n: x, step) per episode, the sparse zone |x| < sparse_dist shaded, the task's
+/// direction as an arrow. The step axis is scaled so that the picture is 3:4 (height:width).
 inline Svg cheetah_dir_scene(double direction, double sparse_dist, double horizon,
                              const std::vector<Matrix<double>>& paths,
                              const std::string& title = "") {
   double reach = sparse_dist + 2;
   for (const Matrix<double>& p : paths)
     if (p.cols() > 0) reach = std::max(reach, p.row(0).cwiseAbs().maxCoeff() + 0.5);
-  const double top = horizon * 1.12;
-  Svg svg(-reach, reach, -0.04 * horizon, top, 720);
-  svg.rect(-sparse_dist, 0, 2 * sparse_dist, horizon, "#e8e8e8");
-  for (double x : {-sparse_dist, sparse_dist}) svg.line(x, 0, x, horizon, "#888888", 1.5);
-  svg.line(0, 0, 0, horizon, "#bbbbbb", 1);
+  const double h = 1.5 * reach;  // the height of `horizon` steps, in the x axis' units
+  const double per_step = h / horizon;
+  Svg svg(-reach, reach, -0.04 * h, 1.14 * h, 720);
+  svg.rect(-sparse_dist, 0, 2 * sparse_dist, h, "#e8e8e8");
+  for (double x : {-sparse_dist, sparse_dist}) svg.line(x, 0, x, h, "#888888", 1.5);
+  svg.line(0, 0, 0, h, "#bbbbbb", 1);
   const double tip = direction * (sparse_dist + 1.5);
-  svg.line(direction * sparse_dist, horizon * 1.04, tip, horizon * 1.04, "#2a9d3a", 4);
-  svg.cross(tip, horizon * 1.04, 0.15, "#2a9d3a");
-  for (std::size_t e = 0; e < paths.size(); ++e)
-    svg.polyline(paths[e], episode_colour(e), 2.5, 0.9);
-  if (!title.empty()) svg.text(-reach + 0.1, top - 0.02 * horizon, title, 13);
+  svg.line(direction * sparse_dist, 1.04 * h, tip, 1.04 * h, "#2a9d3a", 4);
+  svg.cross(tip, 1.04 * h, 0.15, "#2a9d3a");
+  for (std::size_t e = 0; e < paths.size(); ++e) {
+    Matrix<double> p = paths[e];
+    p.row(1) *= per_step;
+    svg.polyline(p, episode_colour(e), 2.5, 0.9);
+  }
+  if (!title.empty()) svg.text(-reach + 0.1, 1.11 * h, title, 13);
   return svg;
 }
 
