@@ -28,8 +28,11 @@ add_executable(hyperx_bonus_benchmarks bonus.cpp)
 target_link_libraries(hyperx_bonus_benchmarks PRIVATE hyperx_benchmark_options)
 
 # Frames per second of the whole meta-training loop at each preset, with the share per phase.
-add_executable(hyperx_training_benchmarks training_fps.cpp)
+# The allocation counter of the tests (tests/support/alloc_counter.cpp) gives allocs/iter.
+add_executable(hyperx_training_benchmarks training_fps.cpp
+                                          ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
 target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_benchmark_options)
+target_include_directories(hyperx_training_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 
 # Environment steps per second through VecEnv (N = 16).
 add_executable(hyperx_env_benchmarks env_steps.cpp)

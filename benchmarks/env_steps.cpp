@@ -31,7 +31,7 @@ void bm_vec_env(benchmark::State& state, Index episodes_per_task, unsigned threa
     }
   std::size_t k = 0;
   for (auto _ : state) {
-    const env::VecStep s = venv.step(actions[k++ % actions.size()]);
+    const env::VecStep& s = venv.step(actions[k++ % actions.size()]);
     benchmark::DoNotOptimize(s.rewards.data());
   }
   state.SetItemsProcessed(kEnvs * state.iterations());  // environment steps

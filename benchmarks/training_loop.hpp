@@ -1,10 +1,12 @@
 // The body of the training benchmarks (training_fps.cpp, training_fps_mujoco.cpp): frames per
-// second of Agent::iterate at a preset, with the share of each phase.
+// second of Agent::iterate at a preset, with the share of each phase and the heap allocations
+// per iteration.
 #pragma once
 
 #include <benchmark/benchmark.h>
 
 #include "hyperx/agent.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace hyperx::bench {
 
@@ -16,12 +18,15 @@ void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)
   while (agent.frames() < double(config.run.precollect_len) || agent.iteration() < 4)
     (void)agent.iterate();
   hyperx::train::PhaseTimes times;
-  double frames = 0;
+  double frames = 0, iterations = 0, allocations = 0;
   for (auto _ : state) {
+    const hyperx::test::AllocationCounter counter;
     const hyperx::train::IterationStats st = agent.iterate();
+    allocations += double(counter.count());
     benchmark::DoNotOptimize(st.ppo.loss);
     times += st.times;
     frames += double(config.run.num_processes * config.run.policy_num_steps);
+    iterations += 1;
   }
   const double total = times.total();
   state.counters["frames/s"] = benchmark::Counter(frames, benchmark::Counter::kIsRate);
@@ -30,6 +35,9 @@ void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)
   state.counters["ppo%"] = 100 * times.ppo / total;
   state.counters["vae%"] = 100 * times.vae / total;
   state.counters["rnd%"] = 100 * times.rnd / total;
+  // Heap allocations per iteration (malloc, calloc, realloc, memalign; glibc only, else 0).
+  if (hyperx::test::AllocationCounter::supported())
+    state.counters["allocs/iter"] = allocations / iterations;
 }
 
 }  // namespace hyperx::bench

@@ -39,8 +39,8 @@ std::vector<Matrix<double>> rollout(env::Bamdp<E>& bamdp, const V& task, Policy 
     returns.back() += s.reward;
     if (s.done) break;
     obs = s.observation;
-    if (s.done_mdp) {
-      points.emplace_back(1, s.start_observation->head(2));
+    if (s.restarted) {
+      points.emplace_back(1, s.start_observation.head(2));
       returns.push_back(0.0);
     }
   }

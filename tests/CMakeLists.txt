@@ -31,16 +31,20 @@ hyperx_add_test(hyperx_nn_tests
   nn/test_gradients.cpp
   nn/test_modules.cpp)
 
-# env/: the paper's environments, the BAMDP wrapper, the vector runner.
+# env/: the paper's environments, the BAMDP wrapper, the vector runner (and that it allocates
+# nothing in the steady state, with the policy's act).
 hyperx_add_test(hyperx_env_tests
   env/test_environments.cpp
   env/test_bamdp.cpp
+  env/test_allocations.cpp
+  support/alloc_counter.cpp
   viz/test_png.cpp)
 
 # env/mujoco: the MuJoCo tasks (models, rewards, contact forces, determinism, bad actions) and
 # the belief oracle in the agent. Only where MuJoCo was found.
 if(HYPERX_HAVE_MUJOCO)
-  hyperx_add_test(hyperx_mujoco_tests env/test_mujoco.cpp agent/test_belief_oracle.cpp)
+  hyperx_add_test(hyperx_mujoco_tests env/test_mujoco.cpp agent/test_belief_oracle.cpp
+    support/alloc_counter.cpp)
   target_link_libraries(hyperx_mujoco_tests PRIVATE mujoco::mujoco)
 endif()
 

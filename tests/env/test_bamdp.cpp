@@ -29,11 +29,11 @@ TEST(Bamdp, RunsKEpisodesPerTaskAndKeepsTheTask) {
     EXPECT_EQ(s.done, t == 300);
     if (s.done_mdp && !s.done) {
       ++mdp_ends;
-      ASSERT_TRUE(s.start_observation.has_value());
-      EXPECT_EQ(*s.start_observation, (V{{0, 0, 0}}));  // the MDP restarted at the origin
-      EXPECT_NEAR(s.observation(0), 10.0, 1e-9);        // the terminal observation is kept
+      ASSERT_TRUE(s.restarted);
+      EXPECT_EQ(s.start_observation, (V{{0, 0, 0}}));  // the MDP restarted at the origin
+      EXPECT_NEAR(s.observation(0), 10.0, 1e-9);       // the terminal observation is kept
     } else {
-      EXPECT_FALSE(s.start_observation.has_value());
+      EXPECT_FALSE(s.restarted);
     }
   }
   EXPECT_EQ(mdp_ends, 2);

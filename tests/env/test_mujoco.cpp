@@ -14,6 +14,8 @@
 #include <hyperx/env/vec_env.hpp>
 #include <hyperx/train/strategy.hpp>
 
+#include "support/vec_env_allocations.hpp"
+
 namespace hyperx {
 namespace {
 
@@ -338,6 +340,26 @@ TEST(SparseAntGoal, SixEpisodesPerTaskWithTheDoneFlag) {
   EXPECT_EQ(episode_ends, 6);
 }
 
+// Stepping, restarting an MDP episode and resetting with a new task allocate nothing once
+// the first meta-episode has sized every buffer (one and two threads).
+TEST(MujocoTasks, VecEnvStepsWithoutAllocating) {
+  if (!test::AllocationCounter::supported()) GTEST_SKIP() << "counted on glibc only";
+  for (unsigned threads : {1u, 2u}) {
+    SCOPED_TRACE(testing::Message() << threads << " threads");
+    EXPECT_EQ(test::vec_env_allocations(SparseHalfCheetahDir{}, threads, 2,
+                                        Matrix<double>::Constant(6, 4, 0.3)),
+              0u);
+    EXPECT_EQ(test::vec_env_allocations(HalfCheetahDir{}, threads, 1,
+                                        Matrix<double>::Constant(6, 4, -0.3)),
+              0u);
+    EXPECT_EQ(
+        test::vec_env_allocations(SparseAntGoal{}, threads, 2, Matrix<double>::Constant(8, 4, 0.2)),
+        0u);
+    EXPECT_EQ(test::vec_env_allocations(AntGoal{}, threads, 1, Matrix<double>::Constant(8, 4, 0.1)),
+              0u);
+  }
+}
+
 TEST(MujocoTasks, BadActionsAreRefusedOrClampedAndDivergenceIsAnError) {
   SparseHalfCheetahDir e;
   e.reset();
@@ -385,7 +407,7 @@ TEST(SparseHalfCheetahDir, StrategyMetricsTellTheSideReachedFirst) {
   };
   rep.records.push_back(record(1.0, {0, -3, -5.5, -1, 4, 6.5}));  // wrong side, then the goal
   rep.records.push_back(record(-1.0, {0, -2, -5, -7}));           // straight to the goal
-  rep.records.push_back(record(1.0, {0, 2, 1, 0}));                // stays in the zone
+  rep.records.push_back(record(1.0, {0, 2, 1, 0}));               // stays in the zone
   const train::StrategyMetrics m = train::strategy_of(e, rep);
   ASSERT_EQ(m.size(), 3u);
   EXPECT_EQ(m[0].first, "reached_goal_side");

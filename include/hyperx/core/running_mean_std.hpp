@@ -36,13 +36,16 @@ class RunningMeanStd {
     detail::require_rows("RunningMeanStd::update: batch", batch, dim());
     detail::require(batch.cols() > 0, "RunningMeanStd::update: batch must have >= 1 column");
     detail::require_finite("RunningMeanStd::update: batch", batch);
-    const Matrix<double> x = batch.template cast<double>();
+    // The batch (in double) and its moments go into storage kept between updates, which
+    // allocates nothing once sized. The batch is copied, not read through the cast: Eigen's
+    // vectorised row sums add in another order than its scalar ones.
+    batch_ = batch.template cast<double>();
+    const Matrix<double>& x = batch_;
     const double n_b = static_cast<double>(x.cols());
-    const Vector<double> mean_b = x.rowwise().mean();
+    batch_mean_ = x.rowwise().mean();
     const double denominator = kind == BatchVariance::Sample && n_b > 1 ? n_b - 1 : n_b;
-    const Vector<double> var_b =
-        (x.colwise() - mean_b).array().square().rowwise().sum() / denominator;
-    merge(mean_b, var_b, n_b);
+    batch_var_ = (x.colwise() - batch_mean_).array().square().rowwise().sum() / denominator;
+    merge(batch_mean_, batch_var_, n_b);
   }
 
   /// Merge precomputed batch moments (mean, population variance, count).
@@ -50,12 +53,11 @@ class RunningMeanStd {
     detail::require_shape("RunningMeanStd::merge: mean", mean_b, dim(), 1);
     detail::require_shape("RunningMeanStd::merge: var", var_b, dim(), 1);
     detail::require(n_b > 0, "RunningMeanStd::merge: count must be > 0, got ", n_b);
-    const Vector<double> delta = mean_b - mean_;
+    delta_ = mean_b - mean_;
     const double n = count_ + n_b;
-    mean_ += delta * (n_b / n);
-    const Vector<double> m2 =
-        var_ * count_ + var_b * n_b + delta.array().square().matrix() * (count_ * n_b / n);
-    var_ = m2 / n;
+    mean_ += delta_ * (n_b / n);
+    var_ =
+        (var_ * count_ + var_b * n_b + delta_.array().square().matrix() * (count_ * n_b / n)) / n;
     count_ = n;
   }
 
@@ -86,6 +88,9 @@ class RunningMeanStd {
   Vector<double> mean_;
   Vector<double> var_;
   double count_;
+  // Scratch of update and merge, not state.
+  Matrix<double> batch_;
+  Vector<double> batch_mean_, batch_var_, delta_;
 };
 
 }  // namespace hyperx

@@ -4,9 +4,9 @@
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
-#include <functional>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "hyperx/core/error.hpp"
@@ -17,6 +17,7 @@ namespace hyperx {
 /// `parallel_for(n, f)` runs f(0..n-1) on `threads` threads (the caller is one of them).
 /// Work is split statically, index i on thread i % threads, so which thread computes what
 /// never depends on timing. The first exception thrown by f is rethrown in the caller.
+/// f is called through a reference (no std::function), so a parallel loop allocates nothing.
 class ThreadPool {
  public:
   explicit ThreadPool(unsigned threads = 1) : threads_(threads) {
@@ -36,14 +37,17 @@ class ThreadPool {
 
   [[nodiscard]] unsigned threads() const { return threads_; }
 
-  void parallel_for(Index n, const std::function<void(Index)>& f) {
+  template <class F>
+  void parallel_for(Index n, F&& f) {
     if (threads_ == 1 || n <= 1) {
       for (Index i = 0; i < n; ++i) f(i);
       return;
     }
+    using Fn = std::remove_reference_t<F>;
     {
       std::lock_guard lock(mutex_);
-      task_ = &f;
+      task_ = const_cast<void*>(static_cast<const void*>(&f));
+      call_ = [](void* task, Index i) { (*static_cast<Fn*>(task))(i); };
       n_ = n;
       pending_ = threads_ - 1;
       error_ = nullptr;
@@ -60,7 +64,7 @@ class ThreadPool {
  private:
   void run_share(unsigned w) {
     try {
-      for (Index i = w; i < n_; i += threads_) (*task_)(i);
+      for (Index i = w; i < n_; i += threads_) call_(task_, i);
     } catch (...) {
       std::lock_guard lock(mutex_);
       if (!error_) error_ = std::current_exception();
@@ -89,7 +93,8 @@ class ThreadPool {
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;
-  const std::function<void(Index)>* task_ = nullptr;
+  void* task_ = nullptr;  // the loop body, called through call_
+  void (*call_)(void*, Index) = nullptr;
   Index n_ = 0;
   unsigned pending_ = 0;
   std::uint64_t generation_ = 0;

@@ -36,43 +36,52 @@ class AntGoal : public mujoco::MujocoEnv {
   [[nodiscard]] const Options& options() const { return options_; }
 
   /// Uniform on the disc: angle 2 pi U, radius R sqrt(U).
-  Vector<double> sample_task(Rng& rng) const {
+  void sample_task(Rng& rng, Vector<double>& task) const {
     const double angle = 2 * std::numbers::pi * rng.uniform();
     const double radius = options_.task_radius * std::sqrt(rng.uniform());
-    return Vector<double>{{radius * std::cos(angle), radius * std::sin(angle)}};
+    task.resize(2);
+    task << radius * std::cos(angle), radius * std::sin(angle);
   }
+  Vector<double> sample_task(Rng& rng) const { return sampled_task(*this, rng); }
   void set_task(const Vector<double>& task) {
     detail::require(task.size() == 2 && task.allFinite(),
                     "AntGoal::set_task: expected 2 finite numbers (the goal), got ",
                     task.transpose());
     goal_ = task;
   }
-  [[nodiscard]] Vector<double> task() const { return goal_; }
+  [[nodiscard]] const Vector<double>& task() const { return goal_; }
 
-  Vector<double> reset() {
+  void reset(Vector<double>& observation) {
     reset_simulation();
     sim_.compute_contact_forces();
-    return observation();
+    observe(observation);
   }
+  Vector<double> reset() { return first_observation(*this); }
 
   /// Both rewards are in the info, and success (within goal_radius); the dense one is
   /// returned.
-  StepResult step(const Action& action) {
+  void step(const Action& action, StepResult& out) {
     const bool done = simulate(action);
     sim_.compute_contact_forces();
-    const Vector<double> forces = clipped_forces();
-    const double contact = contact_cost_weight * forces.squaredNorm();
-    const Vector<double> xy = sim_.body_position(torso_).head(2);
+    // The observation holds the clipped forces (its last 84 entries): the contact cost reads
+    // them there.
+    observe(out.observation);
+    const double contact =
+        contact_cost_weight * out.observation.tail(sim_.external_forces().size()).squaredNorm();
+    const auto xy = sim_.body_position(torso_).head(2);
     const double dense = -(xy - goal_).lpNorm<1>() - control_cost(action, 0.1) - contact;
     const double distance = (xy - goal_).norm();
     const bool success = distance <= options_.goal_radius;
     // Outside the goal's radius the reference pays the lowest goal reward, -goal_radius.
-    const double sparse =
+    out.reward = dense;
+    out.done = done;
+    out.info.task = goal_;
+    out.info.success = success;
+    out.info.dense_reward = dense;
+    out.info.sparse_reward =
         (success ? 1.0 - distance : -options_.goal_radius) - control_cost(action, 0.01) - contact;
-    Vector<double> o(observation_size);
-    o << sim_.body_position(torso_), sim_.qpos(), sim_.qvel(), forces;
-    return {std::move(o), dense, done, {goal_, success, dense, sparse}};
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 
   /// The torso's (x, y) position (observation entries 0, 1).
   [[nodiscard]] Vector<double> torso_xy() const { return sim_.body_position(torso_).head(2); }
@@ -102,13 +111,10 @@ class AntGoal : public mujoco::MujocoEnv {
   }
 
  private:
-  [[nodiscard]] Vector<double> clipped_forces() const {
-    return sim_.external_forces().cwiseMax(-1.0).cwiseMin(1.0);
-  }
-  [[nodiscard]] Vector<double> observation() const {
-    Vector<double> o(observation_size);
-    o << sim_.body_position(torso_), sim_.qpos(), sim_.qvel(), clipped_forces();
-    return o;
+  void observe(Vector<double>& o) const {
+    o.resize(observation_size);
+    o << sim_.body_position(torso_), sim_.qpos(), sim_.qvel(),
+        sim_.external_forces().cwiseMax(-1.0).cwiseMin(1.0);
   }
 
   Options options_;
@@ -124,11 +130,11 @@ class SparseAntGoal : public AntGoal {
   SparseAntGoal() : SparseAntGoal(Options{}) {}
   explicit SparseAntGoal(Options options) : AntGoal(options, "SparseAntGoal") {}
 
-  StepResult step(const Action& action) {
-    StepResult r = AntGoal::step(action);
-    r.reward = *r.info.sparse_reward;
-    return r;
+  void step(const Action& action, StepResult& out) {
+    AntGoal::step(action, out);
+    out.reward = *out.info.sparse_reward;
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 };
 
 }  // namespace hyperx::env

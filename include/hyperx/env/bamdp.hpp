@@ -17,8 +17,10 @@ struct BamdpStep {
   bool done_mdp = false;    ///< an MDP episode ended (the MDP was reset if !done)
   bool time_limit = false;  ///< the MDP episode was truncated by its time limit ("bad transition")
   StepInfo info;
-  /// When an MDP episode ended inside the meta-episode: the first observation of the next one.
-  std::optional<Vector<double>> start_observation;
+  /// Whether an MDP episode ended inside the meta-episode (done_mdp && !done), and then the
+  /// first observation of the next one.
+  bool restarted = false;
+  Vector<double> start_observation;
 };
 
 /// k = `episodes_per_task` MDP episodes of horizon H in the same task. The MDP is reset between
@@ -39,11 +41,11 @@ class Bamdp {
   Bamdp(E env, Index episodes_per_task, bool add_done_flag)
       : env_(std::move(env)), episodes_per_task_(episodes_per_task), add_done_flag_(add_done_flag) {
     detail::require_positive("Bamdp: episodes_per_task", episodes_per_task);
+    // Read once: a space is built (and allocated) on every call of observation_space().
+    observation_dim_ = env_.observation_space().dim() + (add_done_flag_ ? 1 : 0);
   }
 
-  [[nodiscard]] Index observation_dim() const {
-    return env_.observation_space().dim() + (add_done_flag_ ? 1 : 0);
-  }
+  [[nodiscard]] Index observation_dim() const { return observation_dim_; }
   [[nodiscard]] Index episodes_per_task() const { return episodes_per_task_; }
   [[nodiscard]] bool adds_done_flag() const { return add_done_flag_; }
   /// H+ = k * H steps per meta-episode.
@@ -52,29 +54,54 @@ class Bamdp {
   [[nodiscard]] E& env() { return env_; }
   [[nodiscard]] const E& env() const { return env_; }
 
-  /// Starts a meta-episode in a task drawn from the environment's task distribution.
-  Vector<double> reset(Rng& rng) { return reset(env_.sample_task(rng)); }
-
-  /// Starts a meta-episode in the given task.
-  Vector<double> reset(const Vector<double>& task) {
-    env_.set_task(task);
-    episode_ = 0;
-    return with_flag(env_.reset(), false);
+  /// Starts a meta-episode in a task drawn from the environment's task distribution and
+  /// writes its first observation (reusing the storage of `observation` and of the task).
+  void reset(Rng& rng, Vector<double>& observation) {
+    sample_task_into(env_, rng, task_);
+    reset(task_, observation);
+  }
+  Vector<double> reset(Rng& rng) {
+    Vector<double> obs;
+    reset(rng, obs);
+    return obs;
   }
 
-  BamdpStep step(const Action& action) {
-    StepResult r = env_.step(action);
-    BamdpStep out;
-    out.done_mdp = r.done;
-    out.time_limit = r.done && E::truncates_at_horizon;
-    out.reward = r.reward;
-    out.info = std::move(r.info);
-    out.observation = with_flag(std::move(r.observation), r.done);
-    if (r.done) {
+  /// Starts a meta-episode in the given task.
+  void reset(const Vector<double>& task, Vector<double>& observation) {
+    env_.set_task(task);
+    episode_ = 0;
+    reset_into(env_, raw_);
+    with_flag(raw_, false, observation);
+  }
+  Vector<double> reset(const Vector<double>& task) {
+    Vector<double> obs;
+    reset(task, obs);
+    return obs;
+  }
+
+  /// One step; `out` is overwritten (its storage reused).
+  void step(const Action& action, BamdpStep& out) {
+    step_into(env_, action, inner_);
+    out.done_mdp = inner_.done;
+    out.time_limit = inner_.done && E::truncates_at_horizon;
+    out.reward = inner_.reward;
+    out.info = inner_.info;
+    with_flag(inner_.observation, inner_.done, out.observation);
+    out.done = false;
+    out.restarted = false;
+    if (inner_.done) {
       ++episode_;
       out.done = episode_ == episodes_per_task_;
-      if (!out.done) out.start_observation = with_flag(env_.reset(), false);
+      if (!out.done) {
+        out.restarted = true;
+        reset_into(env_, raw_);
+        with_flag(raw_, false, out.start_observation);
+      }
     }
+  }
+  BamdpStep step(const Action& action) {
+    BamdpStep out;
+    step(action, out);
     return out;
   }
 
@@ -87,17 +114,21 @@ class Bamdp {
   }
 
  private:
-  [[nodiscard]] Vector<double> with_flag(Vector<double> obs, bool done_mdp) const {
-    if (!add_done_flag_) return obs;
-    Vector<double> out(obs.size() + 1);
-    out << obs, done_mdp ? 1.0 : 0.0;
-    return out;
+  /// out = obs, with the done flag appended if the BAMDP adds one.
+  void with_flag(const Vector<double>& obs, bool done_mdp, Vector<double>& out) const {
+    out.resize(obs.size() + (add_done_flag_ ? 1 : 0));
+    out.head(obs.size()) = obs;
+    if (add_done_flag_) out(obs.size()) = done_mdp ? 1.0 : 0.0;
   }
 
   E env_;
   Index episodes_per_task_;
   bool add_done_flag_;
+  Index observation_dim_ = 0;
   Index episode_ = 0;
+  // Storage reused from step to step (not state: a copy or a checkpoint needs none of it).
+  StepResult inner_;
+  Vector<double> raw_, task_;
 };
 
 }  // namespace hyperx::env

@@ -67,6 +67,58 @@ concept Environment = std::copy_constructible<E> &&
   e.serialize(r);
 };
 
+/// Optional, for an allocation-free training loop: the in-place forms
+///   step(action, StepResult& out)          writes the step into `out`
+///   reset(Vector<double>& observation)     writes the first observation
+///   sample_task(rng, Vector<double>& task) writes a task
+/// which reuse the storage of their outputs (kept by Bamdp and VecEnv from step to step).
+/// Each is used where present and the value form otherwise (env::step_into and friends), so
+/// an environment without them works unchanged and only allocates its own results.
+template <class E>
+void step_into(E& e, const typename E::Action& action, StepResult& out) {
+  if constexpr (requires { e.step(action, out); })
+    e.step(action, out);
+  else
+    out = e.step(action);
+}
+
+template <class E>
+void reset_into(E& e, Vector<double>& observation) {
+  if constexpr (requires { e.reset(observation); })
+    e.reset(observation);
+  else
+    observation = e.reset();
+}
+
+template <class E>
+void sample_task_into(E& e, Rng& rng, Vector<double>& task) {
+  if constexpr (requires { e.sample_task(rng, task); })
+    e.sample_task(rng, task);
+  else
+    task = e.sample_task(rng);
+}
+
+/// The value forms written through the in-place ones, for an environment that has both:
+/// `StepResult step(const Action& a) { return env::step_result(*this, a); }` and so on.
+template <class E>
+StepResult step_result(E& e, const typename E::Action& action) {
+  StepResult out;
+  e.step(action, out);
+  return out;
+}
+template <class E>
+Vector<double> first_observation(E& e) {
+  Vector<double> observation;
+  e.reset(observation);
+  return observation;
+}
+template <class E>
+Vector<double> sampled_task(const E& e, Rng& rng) {
+  Vector<double> task;
+  e.sample_task(rng, task);
+  return task;
+}
+
 /// Optional: a finite task set with ids (for task-id decoders and coverage tests).
 template <class E>
 concept HasTaskIds = Environment<E> && requires(const E ce) {

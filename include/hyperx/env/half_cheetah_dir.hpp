@@ -33,34 +33,42 @@ class HalfCheetahDir : public mujoco::MujocoEnv {
   [[nodiscard]] const Options& options() const { return options_; }
 
   /// d = -1 (run backwards) or +1 (forwards), each with probability 1/2.
-  Vector<double> sample_task(Rng& rng) const {
-    return Vector<double>::Constant(1, rng.uniform() < 0.5 ? -1.0 : 1.0);
+  void sample_task(Rng& rng, Vector<double>& task) const {
+    task.setConstant(1, rng.uniform() < 0.5 ? -1.0 : 1.0);
   }
+  Vector<double> sample_task(Rng& rng) const { return sampled_task(*this, rng); }
   void set_task(const Vector<double>& task) {
     detail::require(task.size() == 1 && (task(0) == -1.0 || task(0) == 1.0),
                     "HalfCheetahDir::set_task: expected one direction, -1 or +1, got ",
                     task.transpose());
-    direction_ = task(0);
+    task_ = task;
   }
-  [[nodiscard]] Vector<double> task() const { return Vector<double>::Constant(1, direction_); }
+  [[nodiscard]] const Vector<double>& task() const { return task_; }
 
-  Vector<double> reset() {
+  void reset(Vector<double>& observation) {
     reset_simulation();
-    return observation();
+    observe(observation);
   }
+  Vector<double> reset() { return first_observation(*this); }
 
   /// Both rewards are in the info; the dense one is returned.
-  StepResult step(const Action& action) {
+  void step(const Action& action, StepResult& out) {
     const double x_before = sim_.d().qpos[0];
     const bool done = simulate(action);
     const double velocity = (sim_.d().qpos[0] - x_before) / dt();
     const double ctrl = control_cost(action, ctrl_cost_weight);
-    const double dense = direction_ * velocity - ctrl;
+    const double dense = task_(0) * velocity - ctrl;
     // The zone test reads the torso position the physics step left (the reference's
     // get_body_com after do_simulation), the velocity the root slide.
-    const double sparse = std::abs(torso_x()) < options_.sparse_dist ? -ctrl : dense;
-    return {observation(), dense, done, {task(), std::nullopt, dense, sparse}};
+    observe(out.observation);
+    out.reward = dense;
+    out.done = done;
+    out.info.task = task_;
+    out.info.success.reset();
+    out.info.dense_reward = dense;
+    out.info.sparse_reward = std::abs(torso_x()) < options_.sparse_dist ? -ctrl : dense;
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 
   /// The torso's x position (observation entry 0).
   [[nodiscard]] double torso_x() const { return sim_.d().xpos[3 * torso_]; }
@@ -68,7 +76,9 @@ class HalfCheetahDir : public mujoco::MujocoEnv {
   /// Saves or restores the direction and the episode (see core/archive.hpp).
   template <class Archive>
   void serialize(Archive& ar) {
-    ar("direction", direction_);
+    double direction = task_(0);
+    ar("direction", direction);
+    if constexpr (!Archive::saving) set_task(Vector<double>::Constant(1, direction));
     serialize_episode(ar);
   }
 
@@ -85,15 +95,14 @@ class HalfCheetahDir : public mujoco::MujocoEnv {
   }
 
  private:
-  [[nodiscard]] Vector<double> observation() const {
-    Vector<double> o(observation_size);
+  void observe(Vector<double>& o) const {
+    o.resize(observation_size);
     o << sim_.body_position(torso_), sim_.qpos(), sim_.qvel();
-    return o;
   }
 
   Options options_;
   int torso_;
-  double direction_ = 1.0;
+  Vector<double> task_ = Vector<double>::Constant(1, 1.0);  ///< (d)
 };
 
 /// The sparse task of the paper: within |x| < sparse_dist only the control cost is paid.
@@ -108,30 +117,41 @@ class SparseHalfCheetahDir : public HalfCheetahDir {
 
   void set_task(const Vector<double>& task) {
     HalfCheetahDir::set_task(task);
-    revealed_ = false;
+    reveal(false);
   }
 
-  StepResult step(const Action& action) {
-    StepResult r = HalfCheetahDir::step(action);
-    r.reward = *r.info.sparse_reward;
-    if (std::abs(torso_x()) >= options().sparse_dist) revealed_ = true;
-    return r;
+  void step(const Action& action, StepResult& out) {
+    HalfCheetahDir::step(action, out);
+    out.reward = *out.info.sparse_reward;
+    if (!revealed_ && std::abs(torso_x()) >= options().sparse_dist) reveal(true);
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 
-  [[nodiscard]] Vector<double> belief() const {
-    if (!revealed_) return Vector<double>::Constant(2, 0.5);
-    return task()(0) < 0 ? Vector<double>{{1.0, 0.0}} : Vector<double>{{0.0, 1.0}};
-  }
+  [[nodiscard]] const Vector<double>& belief() const { return belief_; }
   [[nodiscard]] static constexpr Index belief_dim() { return 2; }
 
   template <class Archive>
   void serialize(Archive& ar) {
     HalfCheetahDir::serialize(ar);
-    ar("revealed", revealed_);
+    bool revealed = revealed_;
+    ar("revealed", revealed);
+    if constexpr (!Archive::saving) reveal(revealed);
   }
 
  private:
+  /// The belief follows whether d has been revealed: [1/2, 1/2] before, one-hot after.
+  void reveal(bool revealed) {
+    revealed_ = revealed;
+    if (!revealed_)
+      belief_ << 0.5, 0.5;
+    else if (task()(0) < 0)
+      belief_ << 1.0, 0.0;
+    else
+      belief_ << 0.0, 1.0;
+  }
+
   bool revealed_ = false;
+  Vector<double> belief_ = Vector<double>::Constant(2, 0.5);
 };
 
 }  // namespace hyperx::env

@@ -68,24 +68,30 @@ class MultiStageGridWorld {
 
   /// G1 uniform over the middle corners, G2 uniform over the corners of the room on G1's side,
   /// G3 uniform over the middle corners other than G1.
-  Vector<double> sample_task(Rng& rng) const {
+  void sample_task(Rng& rng, Vector<double>& task) const {
     const Index g1 = static_cast<Index>(rng.below(4));
     const Index g2 = static_cast<Index>(rng.below(4));
     Index g3 = static_cast<Index>(rng.below(3));
     if (g3 >= g1) ++g3;  // uniform over the three corners that are not G1
-    return task_from_slots(g1, g2, g3);
+    task_from_slots(g1, g2, g3, task);
   }
+  Vector<double> sample_task(Rng& rng) const { return sampled_task(*this, rng); }
 
   /// (G1, G2, G3) as the task vector (g1x, g1y, g2x, g2y, g3x, g3y).
   static Vector<double> task_from_slots(Index g1, Index g2, Index g3) {
+    Vector<double> task;
+    task_from_slots(g1, g2, g3, task);
+    return task;
+  }
+  static void task_from_slots(Index g1, Index g2, Index g3, Vector<double>& task) {
     detail::require(g1 >= 0 && g1 < 4 && g2 >= 0 && g2 < 4 && g3 >= 0 && g3 < 4,
                     "MultiStageGridWorld::task_from_slots: slots must be in [0, 4), got (", g1,
                     ", ", g2, ", ", g3, ")");
     const Cell& a = middle_corners[std::size_t(g1)];
     const Cell& b = (a[0] < 0 ? left_corners : right_corners)[std::size_t(g2)];
     const Cell& c = middle_corners[std::size_t(g3)];
-    return Vector<double>{
-        {double(a[0]), double(a[1]), double(b[0]), double(b[1]), double(c[0]), double(c[1])}};
+    task.resize(6);
+    task << double(a[0]), double(a[1]), double(b[0]), double(b[1]), double(c[0]), double(c[1]);
   }
 
   void set_task(const Vector<double>& task) {
@@ -105,19 +111,20 @@ class MultiStageGridWorld {
     task_ = task;
     slots_ = {g1, g2, g3};
   }
-  [[nodiscard]] Vector<double> task() const { return task_; }
+  [[nodiscard]] const Vector<double>& task() const { return task_; }
 
   /// Start in the centre of the middle room; no goal reached yet.
-  Vector<double> reset() {
+  void reset(Vector<double>& observation) {
     steps_ = 0;
     cell_ = {0, 0};
     reached_ = {false, false, false};
-    return observation();
+    observe(observation);
   }
+  Vector<double> reset() { return first_observation(*this); }
 
   /// Moves (walls block; corridors allow only left/right), then pays: 1 on G1 (always), 10 on
   /// G2 once G1 was reached, 100 on G3 once G2 was reached, -0.1 otherwise. Success: G3 reached.
-  StepResult step(const Action& action) {
+  void step(const Action& action, StepResult& out) {
     detail::require(action >= 0 && action < 5, "MultiStageGridWorld::step: action ", action,
                     " is outside {0 (no-op), 1 (up), 2 (right), 3 (down), 4 (left)}");
     cell_ = transition(cell_, action);
@@ -133,9 +140,15 @@ class MultiStageGridWorld {
       reward = 100.0;
     }
     ++steps_;
-    return {
-        observation(), reward, steps_ >= options_.max_episode_steps, {task_, reached_[2], {}, {}}};
+    observe(out.observation);
+    out.reward = reward;
+    out.done = steps_ >= options_.max_episode_steps;
+    out.info.task = task_;
+    out.info.success = reached_[2];
+    out.info.dense_reward.reset();
+    out.info.sparse_reward.reset();
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 
   /// The cell reached from `cell` by `action` (the reference's state transition).
   [[nodiscard]] static Cell transition(Cell cell, Index action) {
@@ -182,8 +195,9 @@ class MultiStageGridWorld {
   [[nodiscard]] bool at(int goal) const {
     return cell_[0] == task_(2 * goal) && cell_[1] == task_(2 * goal + 1);
   }
-  [[nodiscard]] Vector<double> observation() const {
-    return Vector<double>{{double(cell_[0]), double(cell_[1])}};
+  void observe(Vector<double>& obs) const {
+    obs.resize(2);
+    obs << double(cell_[0]), double(cell_[1]);
   }
 
   Options options_;

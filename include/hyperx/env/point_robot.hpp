@@ -42,40 +42,47 @@ class PointRobot {
   [[nodiscard]] const Options& options() const { return options_; }
 
   /// A goal uniform on the upper half of the unit circle (angle in [0, pi)).
-  Vector<double> sample_task(Rng& rng) const {
+  void sample_task(Rng& rng, Vector<double>& task) const {
     const double angle = rng.uniform(0.0, std::numbers::pi);
-    return Vector<double>{{std::cos(angle), std::sin(angle)}};
+    task.resize(2);
+    task << std::cos(angle), std::sin(angle);
   }
+  Vector<double> sample_task(Rng& rng) const { return sampled_task(*this, rng); }
   void set_task(const Vector<double>& task) {
     detail::require(task.size() == 2 && task.allFinite(),
                     "PointRobot::set_task: expected 2 finite numbers (the goal), got ", task.size(),
                     " values");
     goal_ = task;
   }
-  [[nodiscard]] Vector<double> task() const { return goal_; }
+  [[nodiscard]] const Vector<double>& task() const { return goal_; }
 
-  Vector<double> reset() {
+  void reset(Vector<double>& observation) {
     steps_ = 0;
-    position_ = Vector<double>::Zero(2);
-    return position_;
+    position_.setZero(2);
+    observation = position_;
   }
+  Vector<double> reset() { return first_observation(*this); }
 
   /// position += 0.1 * clip(action, -1, 1) (no walls). Reports both rewards in the info;
   /// returns the dense one. Success: within goal_radius of the goal.
-  StepResult step(const Action& action) {
+  void step(const Action& action, StepResult& out) {
     detail::require(action.size() == 2, "PointRobot::step: expected a 2-d action, got ",
                     action.size());
     detail::require(action.allFinite(), "PointRobot::step: the action is not finite (",
                     action.transpose(), ")");
-    position_ += step_size * action_space().clip(action);
+    // clip(action, -1, 1), the action space's clip written out so that nothing allocates.
+    position_ += step_size * action.cwiseMax(-1.0).cwiseMin(1.0);
     const double dense = -(position_ - goal_).norm();
-    const double sparse = sparse_reward(dense);
     ++steps_;
-    return {position_,
-            dense,
-            steps_ >= options_.max_episode_steps,
-            {goal_, dense >= -options_.goal_radius, dense, sparse}};
+    out.observation = position_;
+    out.reward = dense;
+    out.done = steps_ >= options_.max_episode_steps;
+    out.info.task = goal_;
+    out.info.success = dense >= -options_.goal_radius;
+    out.info.dense_reward = dense;
+    out.info.sparse_reward = sparse_reward(dense);
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 
   [[nodiscard]] const Vector<double>& position() const { return position_; }
 
@@ -106,11 +113,11 @@ class SparsePointRobot : public PointRobot {
  public:
   using PointRobot::PointRobot;
 
-  StepResult step(const Action& action) {
-    StepResult result = PointRobot::step(action);
-    result.reward = *result.info.sparse_reward;
-    return result;
+  void step(const Action& action, StepResult& out) {
+    PointRobot::step(action, out);
+    out.reward = *out.info.sparse_reward;
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 };
 
 }  // namespace hyperx::env

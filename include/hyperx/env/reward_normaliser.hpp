@@ -34,17 +34,22 @@ class RewardNormaliser {
 
   /// Normalises one step's rewards (1 x N) given which meta-episodes ended (1 x N, 0 or 1).
   RowVector<double> operator()(const RowVector<double>& rewards, const RowVector<double>& done) {
+    RowVector<double> out;
+    (*this)(rewards, done, out);
+    return out;
+  }
+  /// The same into `out` (its storage reused).
+  void operator()(const RowVector<double>& rewards, const RowVector<double>& done,
+                  RowVector<double>& out) {
     detail::require_shape("RewardNormaliser: rewards", rewards, 1, ret_.size());
     detail::require_shape("RewardNormaliser: done", done, 1, ret_.size());
     detail::require_finite("RewardNormaliser: rewards", rewards);
     ret_ = ret_ * options_.gamma + rewards.transpose();
     if (training_) rms_.update(ret_.transpose());
     const double scale = 1.0 / std::sqrt(rms_.var()(0) + options_.epsilon);
-    const RowVector<double> out =
-        (rewards * scale).cwiseMax(-options_.clip).cwiseMin(options_.clip);
+    out = (rewards * scale).cwiseMax(-options_.clip).cwiseMin(options_.clip);
     for (Index i = 0; i < ret_.size(); ++i)
       if (done(i) != 0) ret_(i) = 0;
-    return out;
   }
 
   /// Starts all returns afresh (all environments were reset).

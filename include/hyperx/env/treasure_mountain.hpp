@@ -50,10 +50,12 @@ class TreasureMountain {
   [[nodiscard]] const Options& options() const { return options_; }
 
   /// A treasure position uniform on the unit circle.
-  Vector<double> sample_task(Rng& rng) const {
+  void sample_task(Rng& rng, Vector<double>& task) const {
     const double angle = rng.uniform(0.0, 2 * std::numbers::pi);
-    return Vector<double>{{goal_radius * std::cos(angle), goal_radius * std::sin(angle)}};
+    task.resize(2);
+    task << goal_radius * std::cos(angle), goal_radius * std::sin(angle);
   }
+  Vector<double> sample_task(Rng& rng) const { return sampled_task(*this, rng); }
   void set_task(const Vector<double>& task) {
     detail::require(task.size() == 2 && task.allFinite(),
                     "TreasureMountain::set_task: expected 2 finite numbers (the treasure "
@@ -61,25 +63,29 @@ class TreasureMountain {
                     task.size(), " values");
     treasure_ = task;
   }
-  [[nodiscard]] Vector<double> task() const { return treasure_; }
+  [[nodiscard]] const Vector<double>& task() const { return treasure_; }
 
   /// Start at (0, -1), below the mountain, on the treasure circle.
-  Vector<double> reset() {
+  void reset(Vector<double>& observation) {
     steps_ = 0;
-    position_ = Vector<double>{{0.0, -1.0}};
-    return observation();
+    position_.resize(2);
+    position_ << 0.0, -1.0;
+    observe(observation);
   }
+  Vector<double> reset() { return first_observation(*this); }
 
   /// Moves by 0.1 * clip(action, -1, 1), clipped to [-1.5, 1.5]^2. Reward, with d the
   /// distance to the origin: on the mountain (d <= 0.5) height * (d - 0.5) + penalty
   /// (-5.5 + d by default); else at the treasure (within 0.1) +10; else penalty * max(1, d).
-  StepResult step(const Action& action) {
+  void step(const Action& action, StepResult& out) {
     detail::require(action.size() == 2, "TreasureMountain::step: expected a 2-d action, got ",
                     action.size());
     detail::require(action.allFinite(), "TreasureMountain::step: the action is not finite (",
                     action.transpose(), ")");
-    position_ =
-        (position_ + step_size * action_space().clip(action)).cwiseMax(-arena).cwiseMin(arena);
+    // clip(action, -1, 1) is the action space's clip, written out so that nothing allocates.
+    position_ = (position_ + step_size * action.cwiseMax(-1.0).cwiseMin(1.0))
+                    .cwiseMax(-arena)
+                    .cwiseMin(arena);
     const double d = position_.norm();
     const double to_treasure = (treasure_ - position_).norm();
     double reward;
@@ -93,9 +99,15 @@ class TreasureMountain {
       reward = options_.timestep_penalty * std::max(1.0, d);
     }
     ++steps_;
-    return {
-        observation(), reward, steps_ >= options_.max_episode_steps, {treasure_, found, {}, {}}};
+    observe(out.observation);
+    out.reward = reward;
+    out.done = steps_ >= options_.max_episode_steps;
+    out.info.task = treasure_;
+    out.info.success = found;
+    out.info.dense_reward.reset();
+    out.info.sparse_reward.reset();
   }
+  StepResult step(const Action& action) { return step_result(*this, action); }
 
   [[nodiscard]] const Vector<double>& position() const { return position_; }
 
@@ -111,11 +123,10 @@ class TreasureMountain {
  private:
   /// (x, y, hx, hy): the hint (hx, hy) is the treasure position while the agent stands within
   /// 0.1 of the mountain top (strictly), and zeros elsewhere.
-  [[nodiscard]] Vector<double> observation() const {
-    Vector<double> obs = Vector<double>::Zero(4);
+  void observe(Vector<double>& obs) const {
+    obs.setZero(4);
     obs.head(2) = position_;
     if (position_.norm() < hint_radius) obs.tail(2) = treasure_;
-    return obs;
   }
 
   Options options_;

@@ -62,6 +62,13 @@ class VecEnv {
       // stream each, derived from the task stream.
       if constexpr (SeedsNoise<E>) envs_.back().env().seed(rngs_.back().stream(1)());
     }
+    work_.resize(std::size_t(num_envs));
+    if constexpr (DiscreteActions<E>) {
+      action_dim_ = 1;
+      num_actions_ = action_space().n;
+    } else {
+      action_dim_ = action_space().dim();
+    }
   }
 
   [[nodiscard]] Index num_envs() const { return static_cast<Index>(envs_.size()); }
@@ -69,12 +76,7 @@ class VecEnv {
   [[nodiscard]] Index task_dim() const { return envs_.front().env().task_dim(); }
   [[nodiscard]] auto action_space() const { return envs_.front().env().action_space(); }
   /// Rows of the action matrix `step` takes: the Box dimension, or 1 for Discrete.
-  [[nodiscard]] Index action_dim() const {
-    if constexpr (DiscreteActions<E>)
-      return 1;
-    else
-      return action_space().dim();
-  }
+  [[nodiscard]] Index action_dim() const { return action_dim_; }
   [[nodiscard]] Index horizon() const { return envs_.front().horizon(); }
   [[nodiscard]] Bamdp<E>& env(Index i) { return envs_.at(static_cast<std::size_t>(i)); }
   [[nodiscard]] const Bamdp<E>& env(Index i) const { return envs_.at(static_cast<std::size_t>(i)); }
@@ -83,16 +85,21 @@ class VecEnv {
   Matrix<double> reset() {
     Matrix<double> obs(observation_dim(), num_envs());
     pool_->parallel_for(num_envs(), [&](Index i) {
-      obs.col(i) = envs_[std::size_t(i)].reset(rngs_[std::size_t(i)]);
+      auto& w = work_[std::size_t(i)];
+      envs_[std::size_t(i)].reset(rngs_[std::size_t(i)], w.start);
+      obs.col(i) = w.start;
     });
     return obs;
   }
 
   /// The current belief of every environment (belief_dim x N; HasBelief only).
   [[nodiscard]] Matrix<double> beliefs() const requires HasBelief<E> {
-    Matrix<double> b(envs_.front().env().belief().size(), num_envs());
+    Matrix<double> b(belief_dim(), num_envs());
     for (Index i = 0; i < num_envs(); ++i) b.col(i) = envs_[std::size_t(i)].env().belief();
     return b;
+  }
+  [[nodiscard]] Index belief_dim() const requires HasBelief<E> {
+    return Index(envs_.front().env().belief().size());
   }
 
   /// The current task of every environment (task_dim x N).
@@ -111,10 +118,13 @@ class VecEnv {
   /// `next_observations` holds its first observation. Where only an MDP episode ended, the
   /// MDP has been reset inside the BAMDP and, as in the reference, the agent acts next from the
   /// terminal observation (whose done flag marks the episode end).
-  VecStep step(const Matrix<double>& actions) {
+  ///
+  /// The result lives in the VecEnv and is overwritten by the next step (copy what must
+  /// outlast it); its storage is reused, so stepping allocates nothing after the first step.
+  const VecStep& step(const Matrix<double>& actions) {
     check_actions(actions);
     const Index n = num_envs();
-    VecStep out;
+    VecStep& out = out_;
     out.observations.resize(observation_dim(), n);
     out.rewards.resize(n);
     out.done.resize(n);
@@ -125,13 +135,19 @@ class VecEnv {
     out.next_observations.resize(observation_dim(), n);
     out.next_tasks.resize(task_dim(), n);
     if constexpr (HasBelief<E>) {
-      const Index b = envs_.front().env().belief().size();
-      out.beliefs.resize(b, n);
-      out.next_beliefs.resize(b, n);
+      out.beliefs.resize(belief_dim(), n);
+      out.next_beliefs.resize(belief_dim(), n);
     }
     pool_->parallel_for(n, [&](Index i) {
       auto& env = envs_[std::size_t(i)];
-      BamdpStep s = env.step(action_of(actions, i));
+      auto& w = work_[std::size_t(i)];
+      if constexpr (DiscreteActions<E>) {
+        env.step(static_cast<Index>(actions(0, i)), w.step);
+      } else {
+        w.action = actions.col(i);
+        env.step(w.action, w.step);
+      }
+      const BamdpStep& s = w.step;
       out.observations.col(i) = s.observation;
       out.rewards(i) = s.reward;
       out.done(i) = s.done;
@@ -139,10 +155,15 @@ class VecEnv {
       out.time_limit(i) = s.time_limit;
       out.tasks.col(i) = s.info.task;
       if constexpr (HasBelief<E>) out.beliefs.col(i) = env.env().belief();
-      out.next_observations.col(i) = s.done ? env.reset(rngs_[std::size_t(i)]) : s.observation;
+      if (s.done) {
+        env.reset(rngs_[std::size_t(i)], w.start);
+        out.next_observations.col(i) = w.start;
+      } else {
+        out.next_observations.col(i) = s.observation;
+      }
       out.next_tasks.col(i) = env.env().task();
       if constexpr (HasBelief<E>) out.next_beliefs.col(i) = env.env().belief();
-      out.infos[std::size_t(i)] = std::move(s.info);
+      out.infos[std::size_t(i)] = s.info;
     });
     return out;
   }
@@ -168,7 +189,7 @@ class VecEnv {
         detail::require(std::isfinite(actions(r, i)), "VecEnv::step: actions(", r, ", ", i,
                         ") = ", actions(r, i), " is not finite");
     if constexpr (DiscreteActions<E>) {
-      const Index count = action_space().n;
+      const Index count = num_actions_;
       for (Index i = 0; i < num_envs(); ++i) {
         const double a = actions(0, i);
         detail::require(a == std::floor(a) && a >= 0 && a < double(count), "VecEnv::step: action ",
@@ -177,17 +198,20 @@ class VecEnv {
     }
   }
 
-  static typename E::Action action_of(const Matrix<double>& actions, Index i) {
-    if constexpr (DiscreteActions<E>)
-      return static_cast<Index>(actions(0, i));
-    else
-      return actions.col(i);
-  }
+  /// What one environment's step writes before it is gathered into the batch; reused.
+  struct Work {
+    Vector<double> action;  ///< Box actions: the column, as the environment takes it
+    BamdpStep step;
+    Vector<double> start;  ///< the first observation after a reset
+  };
 
   Options options_;
   std::vector<Bamdp<E>> envs_;
   std::vector<Rng> rngs_;
   std::unique_ptr<ThreadPool> pool_;
+  std::vector<Work> work_;
+  VecStep out_;
+  Index action_dim_ = 0, num_actions_ = 0;  // of the action space, which may allocate
 };
 
 }  // namespace hyperx::env

@@ -14,34 +14,69 @@ template <class Scalar>
 struct Categorical {
   /// log p = logits - logsumexp(logits), per column, computed stably.
   [[nodiscard]] static Matrix<Scalar> log_softmax(const MatrixRef<Scalar>& logits) {
+    Workspace w;
+    log_softmax(logits, w);
+    return w.lp;
+  }
+
+  /// What the in-place forms compute on the way (caller-owned, reused across calls).
+  struct Workspace {
+    Matrix<Scalar> lp;  ///< log_softmax of the logits
+    RowVector<Scalar> max, lse;
+    Matrix<Scalar> p;     ///< backward: the probabilities
+    RowVector<Scalar> h;  ///< backward: the entropies
+  };
+  /// w.lp = log_softmax(logits).
+  static void log_softmax(const MatrixRef<Scalar>& logits, Workspace& w) {
     detail::require(logits.rows() > 0, "Categorical: expected at least one category");
-    const RowVector<Scalar> max = logits.colwise().maxCoeff();
-    Matrix<Scalar> shifted = logits - max.replicate(logits.rows(), 1);
-    const RowVector<Scalar> lse = shifted.array().exp().colwise().sum().log().matrix();
-    shifted -= lse.replicate(logits.rows(), 1);
-    return shifted;
+    w.max = logits.colwise().maxCoeff();
+    w.lp = logits - w.max.replicate(logits.rows(), 1);
+    w.lse = w.lp.array().exp().colwise().sum().log().matrix();
+    w.lp -= w.lse.replicate(logits.rows(), 1);
   }
 
   /// log p(a_b) for each column b.
   [[nodiscard]] static RowVector<Scalar> log_prob(const MatrixRef<Scalar>& logits,
                                                   std::span<const Index> actions) {
-    check_actions(logits, actions);
-    const Matrix<Scalar> lp = log_softmax(logits);
-    RowVector<Scalar> out(logits.cols());
-    for (Index b = 0; b < logits.cols(); ++b) out(b) = lp(actions[static_cast<std::size_t>(b)], b);
+    Workspace w;
+    RowVector<Scalar> out;
+    log_prob(logits, actions, out, w);
     return out;
+  }
+  static void log_prob(const MatrixRef<Scalar>& logits, std::span<const Index> actions,
+                       RowVector<Scalar>& out, Workspace& w) {
+    check_actions(logits, actions);
+    log_softmax(logits, w);
+    out.resize(logits.cols());
+    for (Index b = 0; b < logits.cols(); ++b)
+      out(b) = w.lp(actions[static_cast<std::size_t>(b)], b);
   }
 
   /// H = -sum_i p_i log p_i per column.
   [[nodiscard]] static RowVector<Scalar> entropy(const MatrixRef<Scalar>& logits) {
-    const Matrix<Scalar> lp = log_softmax(logits);
-    return -(lp.array().exp() * lp.array()).colwise().sum().matrix();
+    Workspace w;
+    RowVector<Scalar> out;
+    entropy(logits, out, w);
+    return out;
+  }
+  static void entropy(const MatrixRef<Scalar>& logits, RowVector<Scalar>& out, Workspace& w) {
+    log_softmax(logits, w);
+    out = -(w.lp.array().exp() * w.lp.array()).colwise().sum().matrix();
   }
 
   /// One draw per column by inverting the CDF with a uniform from `rng`.
   [[nodiscard]] static std::vector<Index> sample(const MatrixRef<Scalar>& logits, Rng& rng) {
-    const Matrix<Scalar> p = log_softmax(logits).array().exp().matrix();
-    std::vector<Index> out(static_cast<std::size_t>(logits.cols()));
+    Workspace w;
+    std::vector<Index> out;
+    sample(logits, rng, out, w);
+    return out;
+  }
+  static void sample(const MatrixRef<Scalar>& logits, Rng& rng, std::vector<Index>& out,
+                     Workspace& w) {
+    log_softmax(logits, w);
+    w.lp = w.lp.array().exp().matrix();  // now the probabilities
+    const Matrix<Scalar>& p = w.lp;
+    out.resize(static_cast<std::size_t>(logits.cols()));
     for (Index b = 0; b < logits.cols(); ++b) {
       const double u = rng.uniform();
       double cdf = 0;
@@ -55,15 +90,18 @@ struct Categorical {
       }
       out[static_cast<std::size_t>(b)] = a;
     }
-    return out;
   }
 
   /// The most likely category per column (the first on ties).
   [[nodiscard]] static std::vector<Index> mode(const MatrixRef<Scalar>& logits) {
-    std::vector<Index> out(static_cast<std::size_t>(logits.cols()));
+    std::vector<Index> out;
+    mode(logits, out);
+    return out;
+  }
+  static void mode(const MatrixRef<Scalar>& logits, std::vector<Index>& out) {
+    out.resize(static_cast<std::size_t>(logits.cols()));
     for (Index b = 0; b < logits.cols(); ++b)
       logits.col(b).maxCoeff(&out[static_cast<std::size_t>(b)]);
-    return out;
   }
 
   /// Gradient with respect to the logits of  sum_b dlogp_b log p(a_b) + dentropy_b H_b:
@@ -72,19 +110,31 @@ struct Categorical {
       const MatrixRef<Scalar>& logits, std::span<const Index> actions,
       const Eigen::Ref<const RowVector<Scalar>>& dlogp,
       const Eigen::Ref<const RowVector<Scalar>>& dentropy) {
+    Workspace w;
+    Matrix<Scalar> g;
+    backward(logits, actions, dlogp, dentropy, g, w);
+    return g;
+  }
+  /// The same into `g` (its storage reused).
+  static void backward(const MatrixRef<Scalar>& logits, std::span<const Index> actions,
+                       const Eigen::Ref<const RowVector<Scalar>>& dlogp,
+                       const Eigen::Ref<const RowVector<Scalar>>& dentropy, Matrix<Scalar>& g,
+                       Workspace& w) {
     check_actions(logits, actions);
     detail::require_shape("Categorical::backward: dlogp", dlogp, 1, logits.cols());
     detail::require_shape("Categorical::backward: dentropy", dentropy, 1, logits.cols());
-    const Matrix<Scalar> lp = log_softmax(logits);
-    const Matrix<Scalar> p = lp.array().exp().matrix();
-    const RowVector<Scalar> h = -(p.array() * lp.array()).colwise().sum().matrix();
-    Matrix<Scalar> g(logits.rows(), logits.cols());
+    log_softmax(logits, w);
+    const Matrix<Scalar>& lp = w.lp;
+    w.p = lp.array().exp().matrix();
+    const Matrix<Scalar>& p = w.p;
+    w.h = -(p.array() * lp.array()).colwise().sum().matrix();
+    const RowVector<Scalar>& h = w.h;
+    g.resize(logits.rows(), logits.cols());
     for (Index b = 0; b < logits.cols(); ++b) {
       g.col(b) = -dlogp(b) * p.col(b) -
                  dentropy(b) * (p.col(b).array() * (lp.col(b).array() + h(b))).matrix();
       g(actions[static_cast<std::size_t>(b)], b) += dlogp(b);
     }
-    return g;
   }
 
  private:

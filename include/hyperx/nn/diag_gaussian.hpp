@@ -35,40 +35,70 @@ class DiagGaussian {
   [[nodiscard]] Index action_dim() const { return log_std_.rows; }
   [[nodiscard]] MatrixMap<Scalar> log_std() { return arena_->value(log_std_); }
 
+  /// What the in-place forms compute on the way (caller-owned, reused across calls).
+  struct Workspace {
+    Vector<Scalar> sigma;
+    Eigen::Array<Scalar, Eigen::Dynamic, 1> inv;
+    Matrix<Scalar> u;
+    Vector<Scalar> dls;  ///< backward: dL/dlog_std before the clamp mask
+  };
+
   /// sigma per action dimension, after the min_std clamp.
   [[nodiscard]] Vector<Scalar> stddev() const {
-    return carena().value(log_std_).col(0).array().exp().max(min_std_).matrix();
+    Vector<Scalar> sigma;
+    stddev(sigma);
+    return sigma;
+  }
+  void stddev(Vector<Scalar>& sigma) const {
+    sigma = carena().value(log_std_).col(0).array().exp().max(min_std_).matrix();
   }
 
   /// log pi(a | s) per column: sum_i [ -((a_i - mu_i) / sigma_i)^2 / 2 - log sigma_i - log(2 pi) /
   /// 2 ].
   [[nodiscard]] RowVector<Scalar> log_prob(const MatrixRef<Scalar>& mean,
                                            const MatrixRef<Scalar>& actions) const {
+    Workspace w;
+    RowVector<Scalar> out;
+    log_prob(mean, actions, out, w);
+    return out;
+  }
+  void log_prob(const MatrixRef<Scalar>& mean, const MatrixRef<Scalar>& actions,
+                RowVector<Scalar>& out, Workspace& w) const {
     check(mean, "log_prob: mean");
     detail::require_shape("DiagGaussian::log_prob: actions", actions, mean.rows(), mean.cols());
-    const Vector<Scalar> sigma = stddev();
-    const Array inv = sigma.array().inverse();
+    stddev(w.sigma);
+    w.inv = w.sigma.array().inverse();
     const Scalar log_norm =
-        sigma.array().log().sum() + Scalar(0.5) * log2pi() * Scalar(action_dim());
-    const Matrix<Scalar> u = ((actions - mean).array().colwise() * inv).matrix();
-    return (Scalar(-0.5) * u.array().square().colwise().sum()).matrix().array() - log_norm;
+        w.sigma.array().log().sum() + Scalar(0.5) * log2pi() * Scalar(action_dim());
+    w.u = ((actions - mean).array().colwise() * w.inv).matrix();
+    out = (Scalar(-0.5) * w.u.array().square().colwise().sum()).matrix().array() - log_norm;
   }
 
   /// Entropy per sample (the same for every state): sum_i [ 1/2 + log(2 pi)/2 + log sigma_i ].
   [[nodiscard]] Scalar entropy() const {
+    Workspace w;
+    return entropy(w);
+  }
+  [[nodiscard]] Scalar entropy(Workspace& w) const {
+    stddev(w.sigma);
     return (Scalar(0.5) + Scalar(0.5) * log2pi()) * Scalar(action_dim()) +
-           stddev().array().log().sum();
+           w.sigma.array().log().sum();
   }
 
   /// a = mean + sigma * eps, eps ~ N(0, I).
   [[nodiscard]] Matrix<Scalar> sample(const MatrixRef<Scalar>& mean, Rng& rng) const {
+    Workspace w;
+    Matrix<Scalar> a;
+    sample(mean, rng, a, w);
+    return a;
+  }
+  void sample(const MatrixRef<Scalar>& mean, Rng& rng, Matrix<Scalar>& a, Workspace& w) const {
     check(mean, "sample: mean");
-    const Vector<Scalar> sigma = stddev();
-    Matrix<Scalar> a(mean.rows(), mean.cols());
+    stddev(w.sigma);
+    a.resize(mean.rows(), mean.cols());
     for (Index c = 0; c < a.cols(); ++c)
       for (Index r = 0; r < a.rows(); ++r)
-        a(r, c) = mean(r, c) + sigma(r) * static_cast<Scalar>(rng.normal());
-    return a;
+        a(r, c) = mean(r, c) + w.sigma(r) * static_cast<Scalar>(rng.normal());
   }
 
   /// The deterministic action: the mean.
@@ -83,17 +113,25 @@ class DiagGaussian {
   void backward(const MatrixRef<Scalar>& mean, const MatrixRef<Scalar>& actions,
                 const Eigen::Ref<const RowVector<Scalar>>& dlogp, Scalar dentropy,
                 Matrix<Scalar>* dmean) {
+    Workspace w;
+    backward(mean, actions, dlogp, dentropy, dmean, w);
+  }
+  /// The same with its intermediate values in `w`.
+  void backward(const MatrixRef<Scalar>& mean, const MatrixRef<Scalar>& actions,
+                const Eigen::Ref<const RowVector<Scalar>>& dlogp, Scalar dentropy,
+                Matrix<Scalar>* dmean, Workspace& w) {
     check(mean, "backward: mean");
     detail::require_shape("DiagGaussian::backward: actions", actions, mean.rows(), mean.cols());
     detail::require_shape("DiagGaussian::backward: dlogp", dlogp, 1, mean.cols());
-    const Vector<Scalar> sigma = stddev();
-    const Array inv = sigma.array().inverse();
-    const Matrix<Scalar> u = ((actions - mean).array().colwise() * inv).matrix();
-    if (dmean) *dmean = ((u.array().colwise() * inv).matrix() * dlogp.asDiagonal());
-    Vector<Scalar> dls = (u.array().square() - Scalar(1)).matrix() * dlogp.transpose();
-    dls.array() += dentropy * Scalar(mean.cols());
+    stddev(w.sigma);
+    w.inv = w.sigma.array().inverse();
+    w.u = ((actions - mean).array().colwise() * w.inv).matrix();
+    if (dmean) *dmean = ((w.u.array().colwise() * w.inv).matrix() * dlogp.asDiagonal());
+    w.dls.noalias() = (w.u.array().square() - Scalar(1)).matrix() * dlogp.transpose();
+    w.dls.array() += dentropy * Scalar(mean.cols());
     const auto ls = arena_->value(log_std_).col(0).array();
-    arena_->grad(log_std_).col(0).array() += (ls.exp() >= min_std_).select(dls.array(), Scalar(0));
+    arena_->grad(log_std_).col(0).array() +=
+        (ls.exp() >= min_std_).select(w.dls.array(), Scalar(0));
   }
 
  private:
@@ -102,7 +140,8 @@ class DiagGaussian {
     return static_cast<Scalar>(1.8378770664093454835606594728112);  // log(2 pi)
   }
   void check(const MatrixRef<Scalar>& mean, const char* what) const {
-    detail::require_rows((std::string("DiagGaussian::") + what).c_str(), mean, action_dim());
+    if (mean.rows() != action_dim())  // the message is built only for the error
+      detail::require_rows((std::string("DiagGaussian::") + what).c_str(), mean, action_dim());
   }
   [[nodiscard]] const ParameterArena<Scalar>& carena() const { return *arena_; }
 

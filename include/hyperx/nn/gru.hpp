@@ -163,18 +163,28 @@ class Gru {
     if (dx) dx->noalias() = weight_ih().transpose() * cache.dgi;
   }
 
+  /// The projections and gates of one acting step (caller-owned, reused across steps).
+  struct StepWorkspace {
+    Matrix<Scalar> gi, gh, r, z, n, hn, out;
+  };
+
   /// One step for acting: h <- GRU(x, h) for a batch (x: I x B, h: H x B), no cache.
   void step(const MatrixRef<Scalar>& x, Matrix<Scalar>& h) const {
+    StepWorkspace w;
+    step(x, h, w);
+  }
+  /// The same with its intermediate values in `w` (no allocation once `w` is sized for B).
+  void step(const MatrixRef<Scalar>& x, Matrix<Scalar>& h, StepWorkspace& w) const {
     const Index H = hidden_size(), B = h.cols();
     detail::require_shape("Gru::step: input", x, input_size(), B);
     detail::require_rows("Gru::step: hidden state", h, H);
-    Matrix<Scalar> gi = weight_ih() * x;
-    gi.colwise() += bias_ih().col(0);
-    Matrix<Scalar> gh = weight_hh() * h;
-    gh.colwise() += bias_hh().col(0);
-    Matrix<Scalar> r(H, B), z(H, B), n(H, B), hn(H, B), out(H, B);
-    cell(gi, gh, h, r, z, n, hn, out);
-    h.swap(out);
+    w.gi.noalias() = weight_ih() * x;
+    w.gi.colwise() += bias_ih().col(0);
+    w.gh.noalias() = weight_hh() * h;
+    w.gh.colwise() += bias_hh().col(0);
+    for (auto* m : {&w.r, &w.z, &w.n, &w.hn, &w.out}) m->resize(H, B);
+    cell(w.gi, w.gh, h, w.r, w.z, w.n, w.hn, w.out);
+    h.swap(w.out);
   }
 
  private:

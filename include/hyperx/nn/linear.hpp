@@ -43,8 +43,10 @@ class Linear {
   [[nodiscard]] MatrixMap<Scalar> weight_grad() { return arena_->grad(weight_); }
   [[nodiscard]] MatrixMap<Scalar> bias_grad() { return arena_->grad(bias_); }
 
-  /// y = W x + b for a batch x (in x B); y is resized to out x B.
-  void forward(const MatrixRef<Scalar>& x, Matrix<Scalar>& y) const {
+  /// y = W x + b for a batch x (in x B); y (a matrix, or a row vector for one output) is
+  /// resized to out x B, which reuses its storage when the size is unchanged.
+  template <class Out>
+  void forward(const MatrixRef<Scalar>& x, Eigen::PlainObjectBase<Out>& y) const {
     detail::require_rows("Linear::forward: input", x, in_features());
     y.resize(out_features(), x.cols());
     y.noalias() = weight() * x;

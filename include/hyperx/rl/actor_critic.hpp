@@ -79,6 +79,11 @@ struct PolicyInput {
   /// The columns `cols` of every input.
   [[nodiscard]] PolicyInput select(const std::vector<Index>& cols) const {
     PolicyInput out;
+    select(cols, out);
+    return out;
+  }
+  /// The same into `out` (its storage reused).
+  void select(const std::vector<Index>& cols, PolicyInput& out) const {
     const auto pick = [&](const Matrix<Scalar>& m, Matrix<Scalar>& o) {
       if (m.size() == 0) return;
       o.resize(m.rows(), Index(cols.size()));
@@ -88,7 +93,6 @@ struct PolicyInput {
     pick(latent, out.latent);
     pick(belief, out.belief);
     pick(task, out.task);
-    return out;
   }
 };
 
@@ -100,6 +104,15 @@ struct ActorCriticCache {
   nn::MlpCache<Scalar> actor, critic;
   Matrix<Scalar> dist;  ///< Gaussian mean (after the optional tanh) or logits, A x n
   RowVector<Scalar> value;
+  // Scratch of the action heads (act, evaluate), kept so that repeated calls reuse it.
+  typename nn::DiagGaussian<Scalar>::Workspace gaussian;
+  typename nn::Categorical<Scalar>::Workspace categorical;
+  std::vector<Index> indices;
+  /// Scratch of backward.
+  struct Backward {
+    Matrix<Scalar> dha, dhc, dfeat_a, dfeat_c, ddist, dfeat;
+    std::array<Matrix<Scalar>, 4> de, dn;
+  } backward;
 };
 
 template <class Scalar>
@@ -174,7 +187,8 @@ class ActorCritic {
         c.embedded[i].resize(0, n);
         continue;
       }
-      detail::require_shape((std::string("ActorCritic: input ") + names[i]).c_str(), x, dim, n);
+      if (x.rows() != dim || x.cols() != n)  // the message is built only for the error
+        detail::require_shape((std::string("ActorCritic: input ") + names[i]).c_str(), x, dim, n);
       normalise(i, x, c.normalised[i]);
       if (embed_[i]) {
         embed_[i]->forward(c.normalised[i], c.embedded[i]);
@@ -188,7 +202,7 @@ class ActorCritic {
     c.features << c.embedded[0], c.embedded[1], c.embedded[2], c.embedded[3];
     const Matrix<Scalar>& ha = actor_->forward(c.features, c.actor);
     const Matrix<Scalar>& hc = critic_->forward(c.features, c.critic);
-    c.value = value_head_->forward(hc);
+    value_head_->forward(hc, c.value);
     head_->forward(ha, c.dist);
     if (!config_.discrete && config_.squash_mean) nn::activate(nn::Activation::Tanh, c.dist);
   }
@@ -203,27 +217,46 @@ class ActorCritic {
   [[nodiscard]] Action act(const PolicyInput<Scalar>& in, Rng& rng,
                            bool deterministic = false) const {
     ActorCriticCache<Scalar> c;
-    forward(in, c);
     Action out;
+    act(in, rng, out, c, deterministic);
+    return out;
+  }
+  /// The same into `out`, with the forward pass in `c` (both reused from call to call).
+  void act(const PolicyInput<Scalar>& in, Rng& rng, Action& out, ActorCriticCache<Scalar>& c,
+           bool deterministic = false) const {
+    forward(in, c);
     out.values = c.value;
     if (config_.discrete) {
       using C = nn::Categorical<Scalar>;
-      const std::vector<Index> a = deterministic ? C::mode(c.dist) : C::sample(c.dist, rng);
+      std::vector<Index>& a = c.indices;
+      if (deterministic)
+        C::mode(c.dist, a);
+      else
+        C::sample(c.dist, rng, a, c.categorical);
       out.actions.resize(1, Index(a.size()));
       for (std::size_t j = 0; j < a.size(); ++j) out.actions(0, Index(j)) = Scalar(a[j]);
-      out.log_probs = C::log_prob(c.dist, a);
+      C::log_prob(c.dist, a, out.log_probs, c.categorical);
     } else {
-      out.actions = deterministic ? gaussian_->mode(c.dist) : gaussian_->sample(c.dist, rng);
-      out.log_probs = gaussian_log_prob(c.dist, out.actions);
+      if (deterministic)
+        out.actions = c.dist;  // the mode
+      else
+        gaussian_->sample(c.dist, rng, out.actions, c.gaussian);
+      gaussian_log_prob(c.dist, out.actions, out.log_probs, c.gaussian);
     }
-    out.env_actions =
-        squashes() ? Matrix<Scalar>(out.actions.array().tanh().matrix()) : out.actions;
-    return out;
+    if (squashes())
+      out.env_actions = out.actions.array().tanh().matrix();
+    else
+      out.env_actions = out.actions;
   }
 
   /// V(s) for a batch.
   [[nodiscard]] RowVector<Scalar> value(const PolicyInput<Scalar>& in) const {
     ActorCriticCache<Scalar> c;
+    forward(in, c);
+    return c.value;
+  }
+  /// V(s) for a batch, in c.value (the forward pass in `c`, reused from call to call).
+  const RowVector<Scalar>& value(const PolicyInput<Scalar>& in, ActorCriticCache<Scalar>& c) const {
     forward(in, c);
     return c.value;
   }
@@ -235,20 +268,25 @@ class ActorCritic {
   /// Values, log pi(a | s) and entropies of given actions (PPO's evaluate_actions).
   Evaluation evaluate(const PolicyInput<Scalar>& in, const Matrix<Scalar>& actions,
                       ActorCriticCache<Scalar>& c) const {
+    Evaluation e;
+    evaluate(in, actions, c, e);
+    return e;
+  }
+  /// The same into `e` (its storage reused).
+  void evaluate(const PolicyInput<Scalar>& in, const Matrix<Scalar>& actions,
+                ActorCriticCache<Scalar>& c, Evaluation& e) const {
     forward(in, c);
     detail::require_shape("ActorCritic::evaluate: actions", actions, action_rows(), in.samples());
-    Evaluation e;
     e.values = c.value;
     if (config_.discrete) {
       using C = nn::Categorical<Scalar>;
-      const std::vector<Index> a = indices(actions);
-      e.log_probs = C::log_prob(c.dist, a);
-      e.entropy = C::entropy(c.dist);
+      indices(actions, c.indices);
+      C::log_prob(c.dist, c.indices, e.log_probs, c.categorical);
+      C::entropy(c.dist, e.entropy, c.categorical);
     } else {
-      e.log_probs = gaussian_log_prob(c.dist, actions);
-      e.entropy = RowVector<Scalar>::Constant(in.samples(), gaussian_->entropy());
+      gaussian_log_prob(c.dist, actions, e.log_probs, c.gaussian);
+      e.entropy.setConstant(in.samples(), gaussian_->entropy(c.gaussian));
     }
-    return e;
   }
 
   /// Backward from per-sample gradients of the loss with respect to the values, the log-probs
@@ -261,24 +299,29 @@ class ActorCritic {
     const Index n = c.features.cols();
     detail::require(dvalue.size() == n && dlogp.size() == n && dentropy.size() == n,
                     "ActorCritic::backward: expected ", n, " gradients per term");
-    Matrix<Scalar> dha, dhc, dfeat_a, dfeat_c, ddist;
+    auto& b = c.backward;
+    Matrix<Scalar>&dha = b.dha, &dhc = b.dhc, &dfeat_a = b.dfeat_a, &dfeat_c = b.dfeat_c,
+    &ddist = b.ddist;
     if (config_.discrete) {
-      ddist = nn::Categorical<Scalar>::backward(c.dist, indices(actions), dlogp, dentropy);
+      indices(actions, c.indices);
+      nn::Categorical<Scalar>::backward(c.dist, c.indices, dlogp, dentropy, ddist, c.categorical);
     } else {
       // The Gaussian entropy is the same for every sample (it depends on log_std only).
-      gaussian_->backward(c.dist, actions, dlogp, dentropy.sum() / Scalar(n), &ddist);
+      gaussian_->backward(c.dist, actions, dlogp, dentropy.sum() / Scalar(n), &ddist, c.gaussian);
       if (config_.squash_mean) nn::activation_backward(nn::Activation::Tanh, c.dist, ddist);
     }
     head_->backward(c.actor.a.back(), ddist, &dha);
     value_head_->backward(c.critic.a.back(), dvalue, &dhc);
     actor_->backward(dha, c.actor, &dfeat_a);
     critic_->backward(dhc, c.critic, &dfeat_c);
-    Matrix<Scalar> dfeat = dfeat_a + dfeat_c;
+    b.dfeat = dfeat_a + dfeat_c;
+    const Matrix<Scalar>& dfeat = b.dfeat;
     Index row = 0;
     for (std::size_t i = 0; i < 4; ++i) {
       const Index rows = c.embedded[i].rows();
       if (specs()[i]->dim == 0) continue;
-      Matrix<Scalar> de = dfeat.middleRows(row, rows), dn;
+      Matrix<Scalar>&de = b.de[i], &dn = b.dn[i];
+      de = dfeat.middleRows(row, rows);
       row += rows;
       if (embed_[i]) {
         nn::activation_backward(nn::Activation::Tanh, c.embedded[i], de);
@@ -316,14 +359,20 @@ class ActorCritic {
   /// log(1 - tanh(a)^2) = 2 (log 2 - a - softplus(-2 a)).
   [[nodiscard]] RowVector<Scalar> gaussian_log_prob(const Matrix<Scalar>& mean,
                                                     const Matrix<Scalar>& a) const {
-    RowVector<Scalar> lp = gaussian_->log_prob(mean, a);
+    typename nn::DiagGaussian<Scalar>::Workspace w;
+    RowVector<Scalar> lp;
+    gaussian_log_prob(mean, a, lp, w);
+    return lp;
+  }
+  void gaussian_log_prob(const Matrix<Scalar>& mean, const Matrix<Scalar>& a, RowVector<Scalar>& lp,
+                         typename nn::DiagGaussian<Scalar>::Workspace& w) const {
+    gaussian_->log_prob(mean, a, lp, w);
     if (squashes()) {
       const auto x = a.array();
       const auto softplus =
           ((-Scalar(2) * x).max(Scalar(0)) + (-(Scalar(2) * x).abs()).exp().log1p());
       lp -= (Scalar(2) * (Scalar(std::log(2.0)) - x - softplus)).colwise().sum().matrix();
     }
-    return lp;
   }
 
   [[nodiscard]] std::array<const PolicyInputSpec*, 4> specs() const {
@@ -335,11 +384,10 @@ class ActorCritic {
   static Matrix<Scalar>& input(PolicyInput<Scalar>& in, std::size_t i) {
     return i == 0 ? in.state : i == 1 ? in.latent : i == 2 ? in.belief : in.task;
   }
-  static std::vector<Index> indices(const Matrix<Scalar>& actions) {
-    std::vector<Index> a(static_cast<std::size_t>(actions.cols()));
+  static void indices(const Matrix<Scalar>& actions, std::vector<Index>& a) {
+    a.resize(static_cast<std::size_t>(actions.cols()));
     for (Index j = 0; j < actions.cols(); ++j)
       a[std::size_t(j)] = static_cast<Index>(actions(0, j));
-    return a;
   }
   /// (x - mean) / sqrt(var + 1e-8), leaving entries with zero variance unscaled (the reference).
   void normalise(std::size_t i, const Matrix<Scalar>& x, Matrix<Scalar>& out) const {

@@ -64,10 +64,20 @@ struct PpoLoss {
   double value_loss = 0, action_loss = 0, entropy = 0, total = 0, approx_kl = 0, clip_fraction = 0;
   RowVector<Scalar> dvalue, dlogp, dentropy;
 
+  PpoLoss() = default;
   PpoLoss(const RowVector<Scalar>& values, const RowVector<Scalar>& log_probs,
           const RowVector<Scalar>& entropies, const RowVector<Scalar>& old_values,
           const RowVector<Scalar>& old_log_probs, const RowVector<Scalar>& returns,
           const RowVector<Scalar>& advantages, const PpoConfig& c) {
+    compute(values, log_probs, entropies, old_values, old_log_probs, returns, advantages, c);
+  }
+
+  /// (Re)computes the loss and its gradients, reusing the gradients' storage.
+  void compute(const RowVector<Scalar>& values, const RowVector<Scalar>& log_probs,
+               const RowVector<Scalar>& entropies, const RowVector<Scalar>& old_values,
+               const RowVector<Scalar>& old_log_probs, const RowVector<Scalar>& returns,
+               const RowVector<Scalar>& advantages, const PpoConfig& c) {
+    value_loss = action_loss = entropy = total = approx_kl = clip_fraction = 0;
     const Index m = values.size();
     const Scalar eps = Scalar(c.clip_param), inv_m = Scalar(1) / Scalar(m);
     dvalue.resize(m);
@@ -157,40 +167,50 @@ class Ppo {
     if constexpr (trains_encoder)
       detail::require(encoder != nullptr, "Ppo::update: the encoder is null");
     const Index n = storage.num_steps() * storage.num_envs();
-    PolicyInput<Scalar> inputs = storage.acted_inputs();
+    // Everything below lives in w_ and is reused from update to update.
+    auto& w = w_;
+    PolicyInput<Scalar>& inputs = w.inputs;
+    storage.acted_inputs(inputs);
     // A = R - V, normalised by its mean and (unbiased) std + 1e-5.
-    RowVector<Scalar> adv = storage.returns.head(n) - storage.values.head(n);
+    RowVector<Scalar>& adv = w.adv;
+    adv = storage.returns.head(n) - storage.values.head(n);
     const Scalar mean = adv.mean();
     const Scalar stddev =
         n > 1 ? std::sqrt((adv.array() - mean).square().sum() / Scalar(n - 1)) : Scalar(0);
     adv = ((adv.array() - mean) / (stddev + Scalar(1e-5))).matrix();
     policy_.update_normalisers(inputs);
-    ActorCriticCache<Scalar> cache;
-    const RowVector<Scalar> old_log_probs =
-        policy_.evaluate(inputs, storage.actions, cache).log_probs;
+    // The whole rollout and the minibatches have their own caches: each keeps its size.
+    policy_.evaluate(inputs, storage.actions, w.rollout_cache, w.eval);
+    const RowVector<Scalar>& old_log_probs = w.old_log_probs = w.eval.log_probs;
 
     PpoStats stats;
     stats.lr = adam_.learning_rate();
     const Index steps = config_.num_epochs * config_.num_minibatch;
     auto& arena = policy_.parameters();
     for (Index e = 0; e < config_.num_epochs; ++e) {
-      for (const std::vector<Index>& mb : storage.minibatches(config_.num_minibatch, rng)) {
+      storage.minibatches(config_.num_minibatch, rng, w.order, w.minibatches);
+      for (const std::vector<Index>& mb : w.minibatches) {
         if constexpr (trains_encoder) {
           encoder->encode_rollout(inputs.latent);
           detail::require(inputs.latent.cols() == n, "Ppo::update: the encoder gave ",
                           inputs.latent.cols(), " latent columns for a rollout of ", n);
         }
-        const PolicyInput<Scalar> in = inputs.select(mb);
-        const Matrix<Scalar> act = gather(storage.actions, mb);
-        const auto ev = policy_.evaluate(in, act, cache);
-        const PpoLoss<Scalar> loss(ev.values, ev.log_probs, ev.entropy, gather(storage.values, mb),
-                                   gather(old_log_probs, mb), gather(storage.returns, mb),
-                                   gather(adv, mb), config_);
+        inputs.select(mb, w.in);
+        gather(storage.actions, mb, w.act);
+        ActorCriticCache<Scalar>& cache = w.minibatch_cache;
+        const auto& ev = w.eval;
+        policy_.evaluate(w.in, w.act, cache, w.eval);
+        gather(storage.values, mb, w.old_values);
+        gather(old_log_probs, mb, w.old_lp);
+        gather(storage.returns, mb, w.returns);
+        gather(adv, mb, w.advantages);
+        PpoLoss<Scalar>& loss = w.loss;
+        loss.compute(ev.values, ev.log_probs, ev.entropy, w.old_values, w.old_lp, w.returns,
+                     w.advantages, config_);
         arena.zero_grad();
-        PolicyInput<Scalar> dinput;
-        policy_.backward(act, loss.dvalue, loss.dlogp, loss.dentropy, cache,
-                         trains_encoder ? &dinput : nullptr);
-        if constexpr (trains_encoder) encoder->backward_rollout(mb, dinput.latent);
+        policy_.backward(w.act, loss.dvalue, loss.dlogp, loss.dentropy, cache,
+                         trains_encoder ? &w.dinput : nullptr);
+        if constexpr (trains_encoder) encoder->backward_rollout(mb, w.dinput.latent);
         stats.grad_norm +=
             double(optim::clip_grad_norm(arena.grads(), config_.max_grad_norm)) / double(steps);
         adam_.step(arena.values(), arena.grads());
@@ -224,17 +244,29 @@ class Ppo {
   }
 
   template <class M>
-  static M gather(const M& m, const std::vector<Index>& cols) {
-    M out(m.rows(), Index(cols.size()));
+  static void gather(const M& m, const std::vector<Index>& cols, M& out) {
+    out.resize(m.rows(), Index(cols.size()));
     for (std::size_t j = 0; j < cols.size(); ++j) out.col(Index(j)) = m.col(cols[j]);
-    return out;
   }
+
+  /// What an update computes on the way, kept so that the next update reuses its storage.
+  struct Workspace {
+    PolicyInput<Scalar> inputs, in, dinput;
+    RowVector<Scalar> adv, old_log_probs, old_values, old_lp, returns, advantages;
+    Matrix<Scalar> act;
+    ActorCriticCache<Scalar> rollout_cache, minibatch_cache;
+    typename ActorCritic<Scalar>::Evaluation eval;
+    std::vector<Index> order;
+    std::vector<std::vector<Index>> minibatches;
+    PpoLoss<Scalar> loss;
+  };
 
   ActorCritic<Scalar>& policy_;
   PpoConfig config_;
   Optimizer adam_;
   optim::LinearSchedule schedule_;
   long long updates_ = 0;
+  Workspace w_;
 };
 
 }  // namespace hyperx::rl

@@ -118,24 +118,35 @@ class RolloutStorage {
   /// The T N (step, env) samples in `num_minibatch` shuffled minibatches of T N / num_minibatch
   /// (the remainder dropped, as torch's BatchSampler with drop_last).
   [[nodiscard]] std::vector<std::vector<Index>> minibatches(Index num_minibatch, Rng& rng) const {
+    std::vector<Index> order;
+    std::vector<std::vector<Index>> out;
+    minibatches(num_minibatch, rng, order, out);
+    return out;
+  }
+  /// The same into `out`, shuffling in `order` (both reused from call to call).
+  void minibatches(Index num_minibatch, Rng& rng, std::vector<Index>& order,
+                   std::vector<std::vector<Index>>& out) const {
     const Index n = T_ * N_;
     detail::require(num_minibatch > 0 && num_minibatch <= n,
                     "RolloutStorage::minibatches: expected 1..", n, " minibatches, got ",
                     num_minibatch);
-    std::vector<Index> order(static_cast<std::size_t>(n));
+    order.resize(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), Index(0));
     for (Index k = n - 1; k > 0; --k)
       std::swap(order[std::size_t(k)], order[std::size_t(rng.below(std::uint64_t(k + 1)))]);
     const Index size = n / num_minibatch;
-    std::vector<std::vector<Index>> out;
+    out.resize(static_cast<std::size_t>(num_minibatch));
     for (Index b = 0; b < num_minibatch; ++b)
-      out.emplace_back(order.begin() + b * size, order.begin() + (b + 1) * size);
-    return out;
+      out[std::size_t(b)].assign(order.begin() + b * size, order.begin() + (b + 1) * size);
   }
 
   /// The inputs of steps 0..T-1 (what the actions were taken from).
   [[nodiscard]] PolicyInput<Scalar> acted_inputs() const {
     PolicyInput<Scalar> out;
+    acted_inputs(out);
+    return out;
+  }
+  void acted_inputs(PolicyInput<Scalar>& out) const {
     const auto head = [&](const Matrix<Scalar>& m, Matrix<Scalar>& o) {
       if (m.size() > 0) o = m.leftCols(T_ * N_);
     };
@@ -143,7 +154,6 @@ class RolloutStorage {
     head(inputs.latent, out.latent);
     head(inputs.belief, out.belief);
     head(inputs.task, out.task);
-    return out;
   }
 
   PolicyInput<Scalar> inputs;                                    ///< (T+1) N columns
@@ -180,8 +190,9 @@ class RolloutStorage {
   void write_inputs(Index t, const PolicyInput<Scalar>& in) {
     const auto put = [&](Matrix<Scalar>& m, const Matrix<Scalar>& x, const char* name) {
       if (m.size() == 0) return;
-      detail::require_shape((std::string("RolloutStorage: input ") + name).c_str(), x, m.rows(),
-                            N_);
+      if (x.rows() != m.rows() || x.cols() != N_)  // the message is built only for the error
+        detail::require_shape((std::string("RolloutStorage: input ") + name).c_str(), x, m.rows(),
+                              N_);
       m.middleCols(t * N_, N_) = x;
     };
     put(inputs.state, in.state, "state");

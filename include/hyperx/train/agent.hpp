@@ -163,34 +163,44 @@ class Agent {
 
     // 1. The VAE changed since the running trajectories were encoded: encode them again.
     vae_.encode_running(belief_, hidden_);
-    storage_.set_initial_inputs(inputs(obs_, belief_, tasks_));
+    fill_inputs(in_, obs_, belief_, tasks_);
+    storage_.set_initial_inputs(in_);
     auto t1 = clock::now();
     st.times.vae += seconds(t0, t1);
 
     // 2. The rollout.
     if constexpr (has_bonus) resize_batch(N, T);
     double reward_sum = 0, normalised_sum = 0, mean_sum = 0, logvar_sum = 0;
-    std::vector<Index> ids(static_cast<std::size_t>(N), 0);
+    // The step's matrices live in the agent (rollout_) and are reused from step to step.
+    auto& ro = rollout_;
+    ro.ids.resize(static_cast<std::size_t>(N), 0);
+    const std::vector<Index>& ids = env::HasTaskIds<Env> ? ro.ids : ro.no_ids;
     for (Index t = 0; t < T; ++t) {
-      const rl::PolicyInput<Scalar> in = inputs(obs_, belief_, tasks_);
-      const auto a = policy_.act(in, act_rng_);
+      fill_inputs(in_, obs_, belief_, tasks_);
+      policy_.act(in_, act_rng_, ro.act, ro.policy);
+      const auto& a = ro.act;
       if constexpr (env::HasTaskIds<Env>)
-        for (Index i = 0; i < N; ++i) ids[std::size_t(i)] = venv_.env(i).env().task_id();
-      const Matrix<Scalar> prev = obs_.template cast<Scalar>();
-      const env::VecStep s = venv_.step(a.env_actions.template cast<double>());
-      const RowVector<double> r_norm = reward_norm_(s.rewards, s.done);
-      const Matrix<Scalar> next = s.observations.template cast<Scalar>();
-      const Matrix<Scalar> r = s.rewards.template cast<Scalar>();
+        for (Index i = 0; i < N; ++i) ro.ids[std::size_t(i)] = venv_.env(i).env().task_id();
+      ro.prev = obs_.template cast<Scalar>();
+      const Matrix<Scalar>& prev = ro.prev;
+      ro.env_actions = a.env_actions.template cast<double>();
+      const env::VecStep& s = venv_.step(ro.env_actions);
+      reward_norm_(s.rewards, s.done, ro.r_norm);
+      const RowVector<double>& r_norm = ro.r_norm;
+      ro.next = s.observations.template cast<Scalar>();
+      ro.r = s.rewards.template cast<Scalar>();
+      const Matrix<Scalar>& next = ro.next;
+      const Matrix<Scalar>& r = ro.r;
       reward_sum += s.rewards.sum();
       normalised_sum += r_norm.sum();
 
       // b_{t+1}: one encoder step from (a_t, s_{t+1}, r_{t+1}); the posterior that has seen
       // the step is what the bonus scores, also where the meta-episode just ended.
-      next_belief(a.actions, next, r, s, hidden_, posterior_);
+      next_belief(a.actions, next, r, s, hidden_, posterior_, &ro.belief_model);
       mean_sum += double(posterior_.mean.sum());
       logvar_sum += double(posterior_.logvar.sum());
-      vae_.observe(prev, a.actions, r, next, s.done, s.tasks.template cast<Scalar>(),
-                   env::HasTaskIds<Env> ? ids : std::vector<Index>{});
+      ro.tasks = s.tasks.template cast<Scalar>();
+      vae_.observe(prev, a.actions, r, next, s.done, ro.tasks, ids);
       if constexpr (has_bonus) {
         const Index c = t * N;
         batch_.prev_states.middleCols(c, N) = prev;
@@ -207,7 +217,11 @@ class Agent {
         vae_.from_environment(s.next_beliefs, belief_);
       } else if (s.done.any()) {
         vae_.reset_hidden(hidden_, s.done);
-        const vae::Belief<Scalar> prior = vae_.prior(1);
+        vae::Belief<Scalar>& prior = ro.prior;
+        if constexpr (train::HasStepWorkspace<Encoder>)
+          vae_.prior(1, prior, ro.belief_model);
+        else
+          prior = vae_.prior(1);
         for (Index i = 0; i < N; ++i)
           if (s.done(i) != 0) {
             belief_.mean.col(i) = prior.mean.col(0);
@@ -216,10 +230,13 @@ class Agent {
       }
       obs_ = s.next_observations;
       tasks_ = s.next_tasks;
-      storage_.insert(inputs(obs_, belief_, tasks_), a.actions, a.log_probs, a.values, r.row(0),
-                      r_norm.template cast<Scalar>(),
-                      (1.0 - s.done.array()).matrix().template cast<Scalar>(),
-                      (1.0 - s.time_limit.array()).matrix().template cast<Scalar>());
+      fill_inputs(in_, obs_, belief_, tasks_);
+      ro.reward = r.row(0);
+      ro.reward_normalised = r_norm.template cast<Scalar>();
+      ro.mask = (1.0 - s.done.array()).matrix().template cast<Scalar>();
+      ro.bad_mask = (1.0 - s.time_limit.array()).matrix().template cast<Scalar>();
+      storage_.insert(in_, a.actions, a.log_probs, a.values, ro.reward, ro.reward_normalised,
+                      ro.mask, ro.bad_mask);
       if (policy_.config().state.dim > 0) storage_.set_next_states(next);
       frames_ += double(N);
     }
@@ -283,7 +300,7 @@ class Agent {
     std::vector<Index> episode(std::size_t(tasks), 0);
     for (Index step = 0; step < envs.horizon(); ++step) {
       const auto a = policy_.act(inputs(obs, belief, task), rng, /*deterministic=*/true);
-      const env::VecStep s = envs.step(a.env_actions.template cast<double>());
+      const env::VecStep& s = envs.step(a.env_actions.template cast<double>());
       next_belief(a.actions, s.observations.template cast<Scalar>(),
                   s.rewards.template cast<Scalar>(), s, hidden, post);
       belief = post;
@@ -341,6 +358,7 @@ class Agent {
 
  private:
   using clock = std::chrono::steady_clock;
+  using BeliefWorkspace = train::step_workspace_t<Encoder>;
   static double seconds(clock::time_point a, clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
   }
@@ -424,19 +442,35 @@ class Agent {
 
   /// b_{t+1} after the step s: one encoder step from (a_t, s_{t+1}, r_{t+1}), or the
   /// environments' belief after the step for an oracle.
+  /// `workspace`: the belief model's step workspace where it has one (and the caller keeps
+  /// it), else null.
   void next_belief(const Matrix<Scalar>& actions, const Matrix<Scalar>& next,
                    const Matrix<Scalar>& rewards, const env::VecStep& s, Matrix<Scalar>& hidden,
-                   vae::Belief<Scalar>& out) const {
-    if constexpr (reads_environment_belief)
+                   vae::Belief<Scalar>& out, BeliefWorkspace* workspace = nullptr) const {
+    if constexpr (reads_environment_belief) {
+      (void)workspace;
       vae_.from_environment(s.beliefs, out);
-    else
+    } else if constexpr (train::HasStepWorkspace<Encoder>) {
+      if (workspace)
+        vae_.step(actions, next, rewards, hidden, out, *workspace);
+      else
+        vae_.step(actions, next, rewards, hidden, out);
+    } else {
+      (void)workspace;
       vae_.step(actions, next, rewards, hidden, out);
+    }
   }
 
   /// The policy's inputs from observations, beliefs and tasks (one column per environment).
   rl::PolicyInput<Scalar> inputs(const Matrix<double>& obs, const vae::Belief<Scalar>& b,
                                  const Matrix<double>& tasks) const {
     rl::PolicyInput<Scalar> in;
+    fill_inputs(in, obs, b, tasks);
+    return in;
+  }
+  /// The same into `in` (its storage reused).
+  void fill_inputs(rl::PolicyInput<Scalar>& in, const Matrix<double>& obs,
+                   const vae::Belief<Scalar>& b, const Matrix<double>& tasks) const {
     const rl::PolicyConfig& pc = policy_.config();
     if (pc.state.dim > 0) in.state = obs.template cast<Scalar>();
     if (pc.latent.dim > 0) {
@@ -444,7 +478,6 @@ class Agent {
       in.latent << b.mean, b.logvar;
     }
     if (pc.task.dim > 0) in.task = tasks.template cast<Scalar>();
-    return in;
   }
 
   void resize_batch(Index N, Index T) {
@@ -476,7 +509,8 @@ class Agent {
     auto t3 = clock::now();
     st.times.bonus += seconds(t2, t3);
 
-    const RowVector<Scalar> next_value = policy_.value(inputs(obs_, belief_, tasks_));
+    fill_inputs(in_, obs_, belief_, tasks_);
+    const RowVector<Scalar>& next_value = policy_.value(in_, rollout_.policy);
     storage_.compute_returns(next_value, rewards, Scalar(p.policy_gamma), Scalar(p.policy_tau),
                              p.use_proper_time_limits);
     if constexpr (trains_through_policy)
@@ -516,6 +550,20 @@ class Agent {
   vae::Belief<Scalar> belief_, posterior_;
   Matrix<Scalar> hidden_;
   bonus::BonusBatch<Scalar> batch_;
+  /// What one rollout step computes, kept from step to step so that its storage is reused.
+  struct RolloutWork {
+    BeliefWorkspace belief_model;
+    vae::Belief<Scalar> prior;
+    typename rl::ActorCritic<Scalar>::Action act;
+    rl::ActorCriticCache<Scalar> policy;
+    Matrix<Scalar> prev, next, r, tasks;
+    Matrix<double> env_actions;
+    RowVector<double> r_norm;
+    RowVector<Scalar> reward, reward_normalised, mask, bad_mask;
+    std::vector<Index> ids, no_ids;
+  };
+  rl::PolicyInput<Scalar> in_;
+  RolloutWork rollout_;
   double frames_ = 0;
   Index iteration_ = 0;
   double elapsed_ = 0;

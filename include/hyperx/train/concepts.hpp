@@ -74,6 +74,31 @@ concept ReadsEnvironmentBelief = requires(const M cm, const Matrix<double>& beli
   cm.from_environment(beliefs, out);
 };
 
+/// Optional: a belief model that acts without allocating. `M::StepWorkspace` holds what
+/// `step` and `prior` compute on the way; the agent keeps one for its rollout and passes it to
+/// step(actions, states, rewards, hidden, out, workspace) and prior(n, out, workspace).
+template <class M>
+concept HasStepWorkspace = requires(const M cm, typename M::StepWorkspace& w,
+                                    const Matrix<typename M::scalar_type>& x,
+                                    Matrix<typename M::scalar_type>& hidden,
+                                    vae::Belief<typename M::scalar_type>& out) {
+  cm.step(x, x, x, hidden, out, w);
+  cm.prior(Index{1}, out, w);
+};
+
+/// M::StepWorkspace where M has one, else an empty stand-in.
+struct NoStepWorkspace {};
+template <class M>
+struct step_workspace {
+  using type = NoStepWorkspace;
+};
+template <HasStepWorkspace M>
+struct step_workspace<M> {
+  using type = typename M::StepWorkspace;
+};
+template <class M>
+using step_workspace_t = typename step_workspace<M>::type;
+
 /// A first-order optimizer over one flat parameter vector: built from (size, Options) where
 /// Options has a learning rate `lr` (and `eps`, when it has one, is set from the PPO config);
 /// `step(values, grads)`; the learning rate can be read and changed (annealing); `serialize`

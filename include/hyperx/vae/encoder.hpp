@@ -26,8 +26,10 @@ struct EncoderCache {
   nn::GruCache<Scalar> gru;
   Matrix<Scalar> h;  ///< H x (T+1)B: zero state for the prior, then h_1..h_T
   nn::MlpCache<Scalar> after;
-  Matrix<Scalar> head_in;  ///< heads' input ((T+1)B columns)
-  RowVector<Scalar> keep;  ///< encode_rollout: 1 - done per column
+  Matrix<Scalar> head_in;                            ///< heads' input ((T+1)B columns)
+  RowVector<Scalar> keep;                            ///< encode_rollout: 1 - done per column
+  typename nn::Gru<Scalar>::StepWorkspace gru_step;  ///< step: the GRU's acting step
+  Matrix<Scalar> zeros;                              ///< prior: the zero hidden state
 };
 
 template <class Scalar>
@@ -65,18 +67,30 @@ class RnnEncoder {
 
   /// The prior b_0 for n environments (the heads applied to a zero hidden state).
   [[nodiscard]] Belief<Scalar> prior(Index n) const {
+    EncoderCache<Scalar> c;
     Belief<Scalar> b;
-    heads(Matrix<Scalar>::Zero(hidden_size(), n), b);
+    prior(n, b, c);
     return b;
+  }
+  /// The same into `out`, with what it computes on the way in `c`.
+  void prior(Index n, Belief<Scalar>& out, EncoderCache<Scalar>& c) const {
+    c.zeros.setZero(hidden_size(), n);
+    heads(c.zeros, out, c);
   }
 
   /// One step for acting: b_t from (a_{t-1}, s_t, r_t) and the hidden state (H x n, updated).
   void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
             const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief<Scalar>& out) const {
     EncoderCache<Scalar> c;
+    step(actions, states, rewards, hidden, out, c);
+  }
+  /// The same with what it computes on the way in `c` (no allocation once `c` is sized).
+  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+            const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief<Scalar>& out,
+            EncoderCache<Scalar>& c) const {
     embed(actions, states, rewards, c);
-    gru_.step(c.gru_in, hidden);
-    heads(hidden, out);
+    gru_.step(c.gru_in, hidden, c.gru_step);
+    heads(hidden, out, c);
   }
 
   /// Zeroes the hidden state of the environments whose task changed (done(i) != 0).
@@ -104,7 +118,7 @@ class RnnEncoder {
     Matrix<Scalar> hs;
     gru_.forward(c.gru_in, Matrix<Scalar>::Zero(hidden_size(), B), hs, c.gru);
     c.h.rightCols(T * B) = hs;
-    heads(c.h, out, &c);
+    heads(c.h, out, c);
   }
 
   /// The belief and hidden state of each of B running trajectories after its `lengths[b]`
@@ -171,7 +185,7 @@ class RnnEncoder {
     c.h.resize(hidden_size(), T * B);
     c.h.leftCols(B) = h0;
     c.h.rightCols((T - 1) * B) = hs.leftCols((T - 1) * B) * masks.tail((T - 1) * B).asDiagonal();
-    heads(c.h, out, &c);
+    heads(c.h, out, c);
   }
 
   /// Backward from dL/dmean and dL/dlogvar at every column of the last `encode_rollout`,
@@ -247,7 +261,10 @@ class RnnEncoder {
     detail::require_shape("RnnEncoder: rewards", rewards, 1, n);
     detail::require_shape("RnnEncoder: states", states, state_dim_, n);
     detail::require_shape("RnnEncoder: actions", actions, action_dim_, n);
-    c.actions = squash_ ? Matrix<Scalar>(actions.array().tanh().matrix()) : Matrix<Scalar>(actions);
+    if (squash_)
+      c.actions = actions.array().tanh().matrix();
+    else
+      c.actions = actions;
     c.states = states;
     c.rewards = rewards;
     embed_action_.forward(c.actions, c.ea);
@@ -261,18 +278,14 @@ class RnnEncoder {
       c.gru_in = c.x;
   }
 
-  void heads(const MatrixRef<Scalar>& h, Belief<Scalar>& out,
-             EncoderCache<Scalar>* c = nullptr) const {
-    Matrix<Scalar> in;
-    if (after_) {
-      nn::MlpCache<Scalar> local;
-      in = after_->forward(h, c ? c->after : local);
-    } else {
-      in = h;
-    }
-    mu_.forward(in, out.mean);
-    logvar_.forward(in, out.logvar);
-    if (c) c->head_in.swap(in);
+  /// The belief heads on the hidden states h; their input is kept in c.head_in.
+  void heads(const MatrixRef<Scalar>& h, Belief<Scalar>& out, EncoderCache<Scalar>& c) const {
+    if (after_)
+      c.head_in = after_->forward(h, c.after);
+    else
+      c.head_in = h;
+    mu_.forward(c.head_in, out.mean);
+    logvar_.forward(c.head_in, out.logvar);
   }
 
   Index state_dim_, action_dim_;

@@ -75,6 +75,16 @@ class VariBad {
             const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief& out) const {
     encoder_.step(actions, states, rewards, hidden, out);
   }
+
+  /// What step and prior compute on the way, kept by the caller so that acting allocates
+  /// nothing once it is sized (train::HasStepWorkspace; one per batch size in use).
+  using StepWorkspace = EncoderCache<Scalar>;
+  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+            const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief& out,
+            StepWorkspace& w) const {
+    encoder_.step(actions, states, rewards, hidden, out, w);
+  }
+  void prior(Index n, Belief& out, StepWorkspace& w) const { encoder_.prior(n, out, w); }
   /// The hidden state of the environments whose meta-episode ended restarts at zero.
   void reset_hidden(Matrix<Scalar>& hidden, const Eigen::Ref<const RowVector<double>>& done) const {
     RnnEncoder<Scalar>::reset_where(hidden, done);

@@ -68,8 +68,7 @@ class MujocoEnv {
                     " values, got ", action.size());
     detail::require(action.allFinite(), name_, "::step: the action is not finite (",
                     action.transpose(), ")");
-    sim_.step(action, options_.frame_skip,
-              name_ + "::step " + std::to_string(steps_ + 1) + " of the episode");
+    sim_.step(action, options_.frame_skip, name_, steps_ + 1);
     ++steps_;
     return steps_ >= options_.max_episode_steps;
   }

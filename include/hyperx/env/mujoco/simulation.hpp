@@ -56,6 +56,8 @@ class Model {
 /// original would.
 class Simulation {
  public:
+  using ConstVectorView = Eigen::Map<const Vector<double>>;
+
   explicit Simulation(Model model) : model_(std::move(model)), data_(make(m())) {
     mj_forward(&m(), data_.get());
   }
@@ -82,14 +84,15 @@ class Simulation {
   /// The model's timestep times frame_skip: the duration of one environment step.
   [[nodiscard]] double dt(int frame_skip) const { return m().opt.timestep * frame_skip; }
 
-  [[nodiscard]] Vector<double> qpos() const { return map(data_->qpos, m().nq); }
-  [[nodiscard]] Vector<double> qvel() const { return map(data_->qvel, m().nv); }
-  [[nodiscard]] Vector<double> qpos0() const { return map(m().qpos0, m().nq); }
+  // Views of the simulator's arrays (valid until the next step or reset; copy to keep).
+  [[nodiscard]] ConstVectorView qpos() const { return map(data_->qpos, m().nq); }
+  [[nodiscard]] ConstVectorView qvel() const { return map(data_->qvel, m().nv); }
+  [[nodiscard]] ConstVectorView qpos0() const { return map(m().qpos0, m().nq); }
   /// The frame origin of body `id` (data.xpos, gym's get_body_com) as the last physics step
   /// left it: the kinematics are not recomputed after the step, as in the reference.
-  [[nodiscard]] Vector<double> body_position(int id) const { return map(data_->xpos + 3 * id, 3); }
+  [[nodiscard]] ConstVectorView body_position(int id) const { return map(data_->xpos + 3 * id, 3); }
   /// data.cfrc_ext, nbody x 6 (rotational part first), row-major into one vector.
-  [[nodiscard]] Vector<double> external_forces() const {
+  [[nodiscard]] ConstVectorView external_forces() const {
     return map(data_->cfrc_ext, 6 * m().nbody);
   }
 
@@ -109,26 +112,31 @@ class Simulation {
 
   /// qpos0 + U(-scale, scale) on every position, scale * N(0, 1) on every velocity (gym's
   /// HalfCheetah and Ant reset_model; the free joint's quaternion is not renormalised).
+  /// The state is written in place (mj_resetData leaves qpos = qpos0, qvel = 0), the same
+  /// numbers set_state(qpos0 + noise, noise) would write.
   void reset_with_noise(Rng& rng, double scale) {
-    Vector<double> qpos = qpos0(), qvel(m().nv);
-    for (Index i = 0; i < qpos.size(); ++i) qpos(i) += rng.uniform(-scale, scale);
-    for (Index i = 0; i < qvel.size(); ++i) qvel(i) = scale * rng.normal();
-    set_state(qpos, qvel);
+    mj_resetData(&m(), data_.get());
+    for (int i = 0; i < m().nq; ++i) data_->qpos[i] = m().qpos0[i] + rng.uniform(-scale, scale);
+    for (int i = 0; i < m().nv; ++i) data_->qvel[i] = scale * rng.normal();
+    mj_forward(&m(), data_.get());
   }
 
   /// gym's do_simulation: ctrl = action (MuJoCo clamps it to ctrlrange inside the step,
   /// without writing it back), then frame_skip physics steps. MuJoCo answers a diverged state
   /// (a position, velocity or acceleration not finite or beyond 1e10) by resetting the data
   /// and counting a warning; that is reported here as an error naming `where`, never passed on.
-  void step(const Vector<double>& action, int frame_skip, const std::string& where) {
-    detail::require(action.size() == m().nu, where, ": expected an action of ", m().nu,
-                    " values, got ", action.size());
+  /// `who` and `step` (of the episode) name the step in an error.
+  void step(const Vector<double>& action, int frame_skip, const std::string& who, Index step) {
+    const auto where = [&] { return who + "::step " + std::to_string(step) + " of the episode"; };
+    if (action.size() != m().nu)  // the message is built only for the error
+      throw Error(detail::concat(where(), ": expected an action of ", m().nu, " values, got ",
+                                 action.size()));
     std::copy(action.data(), action.data() + action.size(), data_->ctrl);
     const int before = diverged_count();
     for (int k = 0; k < frame_skip; ++k) mj_step(&m(), data_.get());
     if (diverged_count() != before || !map(data_->qpos, m().nq).allFinite() ||
         !map(data_->qvel, m().nv).allFinite())
-      throw Error(where + ": the simulation diverged (" + divergence() +
+      throw Error(where() + ": the simulation diverged (" + divergence() +
                   "); MuJoCo reset its state, so the episode cannot continue");
   }
 
@@ -172,9 +180,7 @@ class Simulation {
     detail::require(d != nullptr, "mujoco::Simulation: cannot allocate mjData");
     return Data(d);
   }
-  static Vector<double> map(const mjtNum* p, Index n) {
-    return Eigen::Map<const Vector<double>>(p, n);
-  }
+  static ConstVectorView map(const mjtNum* p, Index n) { return ConstVectorView(p, n); }
   [[nodiscard]] int diverged_count() const {
     return data_->warning[mjWARN_BADQPOS].number + data_->warning[mjWARN_BADQVEL].number +
            data_->warning[mjWARN_BADQACC].number;

@@ -1,0 +1,58 @@
+// The allocation counter of alloc_counter.hpp: the C library's allocation functions are
+// replaced by ones that count and forward to glibc's own (__libc_malloc and friends).
+#include "support/alloc_counter.hpp"
+
+#include <atomic>
+
+namespace {
+std::atomic<std::size_t> allocations{0};
+std::atomic<int> counting{0};
+void note() {
+  if (counting.load(std::memory_order_relaxed) > 0)
+    allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+#if defined(__GLIBC__)
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+
+void* malloc(std::size_t n) {
+  note();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  note();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t n) {
+  note();
+  return __libc_realloc(p, n);
+}
+void* memalign(std::size_t alignment, std::size_t n) {
+  note();
+  return __libc_memalign(alignment, n);
+}
+}
+#endif
+
+namespace hyperx::test {
+
+AllocationCounter::AllocationCounter() {
+  allocations.store(0);
+  counting.fetch_add(1);
+}
+AllocationCounter::~AllocationCounter() { counting.fetch_sub(1); }
+std::size_t AllocationCounter::count() const { return allocations.load(); }
+bool AllocationCounter::supported() {
+#if defined(__GLIBC__)
+  return true;
+#else
+  return false;
+#endif
+}
+
+}  // namespace hyperx::test
