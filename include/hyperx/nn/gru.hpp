@@ -12,6 +12,7 @@
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/rng.hpp"
 #include "hyperx/core/types.hpp"
+#include "hyperx/nn/gemm.hpp"
 #include "hyperx/nn/init.hpp"
 #include "hyperx/nn/parameter_arena.hpp"
 
@@ -85,7 +86,7 @@ class Gru {
     cache.masks = masks;
     // gi = W_ih x + b_ih for every step at once (kept in dgi's storage until backward).
     Matrix<Scalar>& gi = cache.dgi;
-    gi.noalias() = weight_ih() * x;
+    gemm(gi, weight_ih(), x);
     gi.colwise() += bias_ih().col(0);
     cache.h_prev.resize(H, T * B);
     cache.r.resize(H, T * B);
@@ -101,7 +102,7 @@ class Gru {
       else
         hp = hs.middleCols((t - 1) * B, B);
       if (masks.size() > 0) hp = hp * masks.segment(t * B, B).asDiagonal();
-      gh.noalias() = weight_hh() * hp;
+      gemm(gh, weight_hh(), hp);
       gh.colwise() += bias_hh().col(0);
       cell(gi.middleCols(t * B, B), gh, hp, cache.r.middleCols(t * B, B),
            cache.z.middleCols(t * B, B), cache.n.middleCols(t * B, B),
@@ -151,16 +152,16 @@ class Gru {
       cache.dgh.block(2 * H, c, H, B).array() = dan * r;
       // dL/dh_{t-1} = dh * z + W_hh^T dgh, then through the reset mask.
       dcarry.array() = dh.array() * z;
-      dcarry.noalias() += Whh.transpose() * cache.dgh.middleCols(c, B);
+      gemm_add(dcarry, Whh.transpose(), cache.dgh.middleCols(c, B));
       if (masks.size() > 0) dcarry = dcarry * masks.segment(c, B).asDiagonal();
       if (t == 0 && dh0) *dh0 = dcarry;
       if (truncate > 0 && t % truncate == 0) dcarry.setZero();
     }
-    arena_->grad(w_ih_).noalias() += cache.dgi * cache.x.transpose();
+    gemm_add(arena_->grad(w_ih_), cache.dgi, cache.x.transpose());
     arena_->grad(b_ih_) += cache.dgi.rowwise().sum();
-    arena_->grad(w_hh_).noalias() += cache.dgh * cache.h_prev.transpose();
+    gemm_add(arena_->grad(w_hh_), cache.dgh, cache.h_prev.transpose());
     arena_->grad(b_hh_) += cache.dgh.rowwise().sum();
-    if (dx) dx->noalias() = weight_ih().transpose() * cache.dgi;
+    if (dx) gemm(*dx, weight_ih().transpose(), cache.dgi);
   }
 
   /// The projections and gates of one acting step (caller-owned, reused across steps).
@@ -178,9 +179,9 @@ class Gru {
     const Index H = hidden_size(), B = h.cols();
     detail::require_shape("Gru::step: input", x, input_size(), B);
     detail::require_rows("Gru::step: hidden state", h, H);
-    w.gi.noalias() = weight_ih() * x;
+    gemm(w.gi, weight_ih(), x);
     w.gi.colwise() += bias_ih().col(0);
-    w.gh.noalias() = weight_hh() * h;
+    gemm(w.gh, weight_hh(), h);
     w.gh.colwise() += bias_hh().col(0);
     for (auto* m : {&w.r, &w.z, &w.n, &w.hn, &w.out}) m->resize(H, B);
     cell(w.gi, w.gh, h, w.r, w.z, w.n, w.hn, w.out);

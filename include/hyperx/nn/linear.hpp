@@ -6,6 +6,7 @@
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/rng.hpp"
 #include "hyperx/core/types.hpp"
+#include "hyperx/nn/gemm.hpp"
 #include "hyperx/nn/init.hpp"
 #include "hyperx/nn/parameter_arena.hpp"
 
@@ -49,7 +50,7 @@ class Linear {
   void forward(const MatrixRef<Scalar>& x, Eigen::PlainObjectBase<Out>& y) const {
     detail::require_rows("Linear::forward: input", x, in_features());
     y.resize(out_features(), x.cols());
-    y.noalias() = weight() * x;
+    gemm(y.derived(), weight(), x);
     y.colwise() += bias().col(0);
   }
 
@@ -64,9 +65,9 @@ class Linear {
   void backward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& dy, Matrix<Scalar>* dx) {
     detail::require_rows("Linear::backward: input", x, in_features());
     detail::require_shape("Linear::backward: output gradient", dy, out_features(), x.cols());
-    weight_grad().noalias() += dy * x.transpose();
+    gemm_add(weight_grad(), dy, x.transpose());
     bias_grad() += dy.rowwise().sum();
-    if (dx) dx->noalias() = weight().transpose() * dy;
+    if (dx) gemm(*dx, weight().transpose(), dy);
   }
 
  private:

@@ -103,11 +103,11 @@ class SplitInputMlp {
         dC.col(pairs.e[g0 + j]) += dh.col(j);
       }
     }
-    first_->weight_grad().leftCols(latent_dim_).noalias() += dA * Z.transpose();
-    first_->weight_grad().rightCols(embed_dim_).noalias() += dC * E.transpose();
+    nn::gemm_add(first_->weight_grad().leftCols(latent_dim_), dA, Z.transpose());
+    nn::gemm_add(first_->weight_grad().rightCols(embed_dim_), dC, E.transpose());
     first_->bias_grad() += dC.rowwise().sum();
-    if (dZ) dZ->noalias() += W.leftCols(latent_dim_).transpose() * dA;
-    if (dE) dE->noalias() += W.rightCols(embed_dim_).transpose() * dC;
+    if (dZ) nn::gemm_add(*dZ, W.leftCols(latent_dim_).transpose(), dA);
+    if (dE) nn::gemm_add(*dE, W.rightCols(embed_dim_).transpose(), dC);
     return static_cast<Scalar>(loss);
   }
 

@@ -1,0 +1,141 @@
+// Matrix products that keep their packing buffers.
+//
+// Eigen's blocked matrix product packs panels of both operands into buffers it allocates on
+// every call once they exceed EIGEN_STACK_ALLOCATION_LIMIT (128 KB): the GRU's 3H x H
+// recurrence and the layers' forward and backward products at a rollout's batch size all do.
+// gemm() and gemm_add() run the same Eigen kernel with the same blocking sizes (so the results
+// are bit-identical to `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), with the
+// panels packed into buffers each thread keeps and grows to the largest product it has seen:
+// after warm-up a product allocates nothing. Small products and matrix-vector products take
+// Eigen's own paths, which pack nothing.
+#pragma once
+
+#include <type_traits>
+
+#include <Eigen/Core>
+
+#include "hyperx/core/types.hpp"
+
+namespace hyperx::nn {
+
+namespace gemm_detail {
+
+/// Grow-only, aligned storage for the packed panels of one thread's products.
+template <class Scalar>
+class PackingBuffers {
+ public:
+  Scalar* lhs(Index n) { return grow(lhs_, n); }
+  Scalar* rhs(Index n) { return grow(rhs_, n); }
+
+ private:
+  static Scalar* grow(Vector<Scalar>& v, Index n) {
+    if (v.size() < n) v.resize(n);
+    return v.data();
+  }
+  Vector<Scalar> lhs_, rhs_;
+};
+
+template <class Scalar>
+PackingBuffers<Scalar>& thread_buffers() {
+  thread_local PackingBuffers<Scalar> buffers;
+  return buffers;
+}
+
+/// Eigen's level-3 blocking (the sizes gemm_blocking_space computes for a column-major
+/// destination on one thread) over the thread's kept buffers instead of new ones.
+template <class Scalar>
+class KeptBlocking : public Eigen::internal::level3_blocking<Scalar, Scalar> {
+ public:
+  KeptBlocking(Index rows, Index cols, Index depth) {
+    this->m_mc = rows;
+    this->m_nc = cols;
+    this->m_kc = depth;
+    Eigen::internal::computeProductBlockingSizes<Scalar, Scalar, 1>(this->m_kc, this->m_mc,
+                                                                    this->m_nc, Index(1));
+    PackingBuffers<Scalar>& b = thread_buffers<Scalar>();
+    this->m_blockA = b.lhs(this->m_mc * this->m_kc);
+    this->m_blockB = b.rhs(this->m_kc * this->m_nc);
+  }
+  // What gemm_functor asks of a blocking in a parallel session (never here: one thread).
+  void initParallel(Index, Index, Index, Index) {}
+  void allocateA() {}
+  void allocateB() {}
+  void allocateAll() {}
+};
+
+/// dst += lhs * rhs by Eigen's blocked kernel (its generic_product_impl::scaleAndAddTo for the
+/// GEMM case, with the kept blocking). dst is column-major with unit inner stride.
+template <class Dst, class Lhs, class Rhs>
+void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
+  using namespace Eigen;
+  using Scalar = typename Dst::Scalar;
+  using LhsTraits = internal::blas_traits<Lhs>;
+  using RhsTraits = internal::blas_traits<Rhs>;
+  using ActualLhs = typename LhsTraits::DirectLinearAccessType;
+  using ActualRhs = typename RhsTraits::DirectLinearAccessType;
+  using ActualLhsCleaned = typename internal::remove_all<ActualLhs>::type;
+  using ActualRhsCleaned = typename internal::remove_all<ActualRhs>::type;
+  typename internal::add_const_on_value_type<ActualLhs>::type lhs = LhsTraits::extract(a_lhs);
+  typename internal::add_const_on_value_type<ActualRhs>::type rhs = RhsTraits::extract(a_rhs);
+  const Scalar alpha =
+      LhsTraits::extractScalarFactor(a_lhs) * RhsTraits::extractScalarFactor(a_rhs);
+  using Blocking = KeptBlocking<Scalar>;
+  using Functor = internal::gemm_functor<
+      Scalar, Index,
+      internal::general_matrix_matrix_product<
+          Index, Scalar, (ActualLhsCleaned::Flags & RowMajorBit) ? RowMajor : ColMajor,
+          bool(LhsTraits::NeedToConjugate), Scalar,
+          (ActualRhsCleaned::Flags & RowMajorBit) ? RowMajor : ColMajor,
+          bool(RhsTraits::NeedToConjugate), ColMajor, Dst::InnerStrideAtCompileTime>,
+      ActualLhsCleaned, ActualRhsCleaned, Dst, Blocking>;
+  Blocking blocking(dst.rows(), dst.cols(), lhs.cols());
+  Functor(lhs, rhs, dst, alpha, blocking)(0, a_lhs.rows(), 0, a_rhs.cols());
+}
+
+/// Whether Eigen evaluates this product without its blocked kernel: small products
+/// (coefficient-based below EIGEN_GEMM_TO_COEFFBASED_THRESHOLD), matrix-vector products, empty
+/// ones. Then Eigen's own product packs nothing and is used as it is.
+template <class Dst, class Lhs, class Rhs>
+bool eigen_packs_nothing(const Dst& dst, const Lhs& lhs, const Rhs& rhs) {
+  return (rhs.rows() + dst.rows() + dst.cols() < EIGEN_GEMM_TO_COEFFBASED_THRESHOLD &&
+          rhs.rows() > 0) ||
+         dst.cols() == 1 || dst.rows() == 1 || lhs.cols() == 0 || lhs.rows() == 0 ||
+         rhs.cols() == 0;
+}
+
+}  // namespace gemm_detail
+
+/// dst = lhs * rhs (dst resized when it is a matrix), as `dst.noalias() = lhs * rhs`.
+template <class Dst, class Lhs, class Rhs>
+void gemm(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
+  using D = std::remove_cvref_t<Dst>;
+  if constexpr (requires { dst.resize(lhs.rows(), rhs.cols()); })
+    dst.resize(lhs.rows(), rhs.cols());
+  if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
+    dst.noalias() = lhs * rhs;  // a row-major destination (a row vector here): Eigen's own path
+  } else {
+    if (gemm_detail::eigen_packs_nothing(dst, lhs, rhs)) {
+      dst.noalias() = lhs * rhs;
+      return;
+    }
+    dst.setZero();
+    gemm_detail::blocked_add(dst, lhs, rhs);
+  }
+}
+
+/// dst += lhs * rhs, as `dst.noalias() += lhs * rhs`.
+template <class Dst, class Lhs, class Rhs>
+void gemm_add(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
+  using D = std::remove_cvref_t<Dst>;
+  if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
+    dst.noalias() += lhs * rhs;
+  } else {
+    if (gemm_detail::eigen_packs_nothing(dst, lhs, rhs)) {
+      dst.noalias() += lhs * rhs;
+      return;
+    }
+    gemm_detail::blocked_add(dst, lhs, rhs);
+  }
+}
+
+}  // namespace hyperx::nn
