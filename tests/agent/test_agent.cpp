@@ -206,10 +206,25 @@ TEST(Agent, SameSeedGivesBitIdenticalTraining) {
   EXPECT_EQ(updates, 4);  // iteration 2 finishes the first meta-episode and fits the bonus
   EXPECT_EQ(state_bytes(a), state_bytes(b));
   EXPECT_NE(state_bytes(a), state_bytes(other));
-  // Stepping the environments on two threads changes nothing.
-  HyperXAgent<env::TreasureMountain> threaded(c, 9, env::TreasureMountain{}, {.threads = 2});
-  for (int i = 0; i < 6; ++i) (void)threaded.iterate();
-  EXPECT_EQ(state_bytes(a), state_bytes(threaded));
+}
+
+// The environments' steps and the VAE's decoder grid on 2 or 3 threads: the same bits.
+TEST(Agent, AnyNumberOfThreadsGivesBitIdenticalTraining) {
+  const train::AgentConfig c = small();
+  HyperXAgent<env::TreasureMountain> serial(c, 9);
+  std::vector<train::IterationStats> stats;
+  for (int i = 0; i < 6; ++i) stats.push_back(serial.iterate());
+  for (unsigned threads : {2u, 3u}) {
+    SCOPED_TRACE(testing::Message() << threads << " threads");
+    HyperXAgent<env::TreasureMountain> threaded(c, 9, env::TreasureMountain{},
+                                                {.threads = threads});
+    for (int i = 0; i < 6; ++i) {
+      const auto s = threaded.iterate();
+      EXPECT_EQ(s.ppo.loss, stats[std::size_t(i)].ppo.loss) << "iteration " << i;
+      EXPECT_EQ(s.vae.total, stats[std::size_t(i)].vae.total) << "iteration " << i;
+    }
+    EXPECT_EQ(state_bytes(serial), state_bytes(threaded));
+  }
 }
 
 TEST(Agent, ResumeFromACheckpointContinuesBitExactly) {

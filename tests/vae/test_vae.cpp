@@ -135,6 +135,63 @@ TEST(VaeGrid, FactorisedEqualsNaiveInValuesAndGradients) {
   EXPECT_LT((g_fast - g_naive).norm(), 1e-4 * g_naive.norm());
 }
 
+/// The decoder grid runs one shard per trajectory on a thread pool; the loss and every
+/// gradient are bit-identical for any number of threads, and to the serial computation.
+TEST(VaeGrid, ShardsOnAnyNumberOfThreadsGiveBitIdenticalResults) {
+  VaeConfig c;  // the Treasure Mountain defaults
+  c.state_dim = 4;
+  c.action_dim = 2;
+  const Index T = 20;
+  const std::vector<Index> lengths{20, 20, 13, 20, 0, 7};
+  Rng rng(6);
+  const auto batch = random_batch<float>(T, lengths, rng, 4, 2);
+  Matrix<float> eps(c.latent_dim, (T + 1) * Index(lengths.size()));
+  for (Index i = 0; i < eps.size(); ++i) eps(i) = float(rng.normal());
+  const auto plan = ElboPlan<float>::build(lengths, T, c, rng);
+  EXPECT_EQ(plan.decodes.shards(), Index(lengths.size()));  // one per trajectory
+
+  const auto run = [&](ThreadPool* pool) {
+    VariBad<float> model(c, 4, T, 3);
+    model.set_thread_pool(pool);
+    model.parameters().zero_grad();
+    const ElboLosses l = model.elbo(batch, eps, plan, true);
+    return std::make_pair(l.total, Vector<float>(model.parameters().grads()));
+  };
+  const auto serial = run(nullptr);
+  ASSERT_GT(serial.second.norm(), 0.0f);
+  for (unsigned threads : {1u, 2u, 3u}) {
+    ThreadPool pool(threads);
+    const auto threaded = run(&pool);
+    EXPECT_EQ(threaded.first, serial.first) << threads << " threads";
+    ASSERT_EQ(threaded.second.size(), serial.second.size());
+    EXPECT_TRUE(threaded.second == serial.second) << threads << " threads: gradients differ";
+  }
+}
+
+TEST(VaeGrid, ShardsThatShareAColumnAreRejected) {
+  VaeConfig c;
+  c.state_dim = 4;
+  c.action_dim = 2;
+  VariBad<float> model(c, 4, 5, 3);
+  auto& mlp = model.reward_decoder()->mlp();
+  const Matrix<float> Z = Matrix<float>::Ones(c.latent_dim, 2);
+  const Matrix<float> E = Matrix<float>::Ones(mlp.embed_dim(), 2);
+  const Matrix<float> target = Matrix<float>::Zero(1, 2);
+  DecodePairs<float> pairs;
+  pairs.begin_shard();
+  pairs.push(0, 0, 1.0f);
+  pairs.begin_shard();
+  pairs.push(0, 1, 1.0f);  // latent 0 again, in another shard
+  Matrix<float> dZ = Matrix<float>::Zero(Z.rows(), Z.cols());
+  try {
+    mlp.weighted_mse(Z, E, target, pairs, &dZ, nullptr);
+    FAIL() << "expected an error for shards sharing latent 0";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("shards 0 and 1 share latent 0"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(VaeElbo, PaddedStepsContributeNothing) {
   const VaeConfig c = small_config();
   VariBad<double> model(c, 2, 5, 1);

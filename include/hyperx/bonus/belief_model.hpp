@@ -23,7 +23,7 @@ concept ScoresTransitions = requires(M& m, const vae::Belief<Scalar>& belief,
 /// trajectories, the states s_{t+1} and beliefs [mean; logvar] of b_{t+1} recomputed by its
 /// current encoder (what the reference trains the novelty predictor on).
 template <class M, class Scalar>
-concept ReplaysHyperStates = requires(const M& m, Index n, Rng& rng, Matrix<Scalar>& states,
+concept ReplaysHyperStates = requires(M& m, Index n, Rng& rng, Matrix<Scalar>& states,
                                       Matrix<Scalar>& beliefs) {
   m.replay_hyper_states(n, n, rng, states, beliefs);
 };

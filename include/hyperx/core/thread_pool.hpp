@@ -18,6 +18,8 @@ namespace hyperx {
 /// Work is split statically, index i on thread i % threads, so which thread computes what
 /// never depends on timing. The first exception thrown by f is rethrown in the caller.
 /// f is called through a reference (no std::function), so a parallel loop allocates nothing.
+/// f takes the index, or the index and the thread's number in [0, threads) for per-thread
+/// scratch storage (never for anything that enters a result).
 class ThreadPool {
  public:
   explicit ThreadPool(unsigned threads = 1) : threads_(threads) {
@@ -40,14 +42,14 @@ class ThreadPool {
   template <class F>
   void parallel_for(Index n, F&& f) {
     if (threads_ == 1 || n <= 1) {
-      for (Index i = 0; i < n; ++i) f(i);
+      for (Index i = 0; i < n; ++i) invoke(f, i, 0);
       return;
     }
     using Fn = std::remove_reference_t<F>;
     {
       std::lock_guard lock(mutex_);
       task_ = const_cast<void*>(static_cast<const void*>(&f));
-      call_ = [](void* task, Index i) { (*static_cast<Fn*>(task))(i); };
+      call_ = [](void* task, Index i, unsigned w) { invoke(*static_cast<Fn*>(task), i, w); };
       n_ = n;
       pending_ = threads_ - 1;
       error_ = nullptr;
@@ -62,9 +64,17 @@ class ThreadPool {
   }
 
  private:
+  template <class F>
+  static void invoke(F& f, Index i, unsigned w) {
+    if constexpr (std::is_invocable_v<F&, Index, unsigned>)
+      f(i, w);
+    else
+      f(i);
+  }
+
   void run_share(unsigned w) {
     try {
-      for (Index i = w; i < n_; i += threads_) call_(task_, i);
+      for (Index i = w; i < n_; i += threads_) call_(task_, i, w);
     } catch (...) {
       std::lock_guard lock(mutex_);
       if (!error_) error_ = std::current_exception();
@@ -94,7 +104,7 @@ class ThreadPool {
   std::mutex mutex_;
   std::condition_variable wake_, done_;
   void* task_ = nullptr;  // the loop body, called through call_
-  void (*call_)(void*, Index) = nullptr;
+  void (*call_)(void*, Index, unsigned) = nullptr;
   Index n_ = 0;
   unsigned pending_ = 0;
   std::uint64_t generation_ = 0;

@@ -71,6 +71,9 @@ class VecEnv {
     }
   }
 
+  /// The thread pool stepping the environments (Options::threads); the agent runs the rest of
+  /// its iteration's parallel work on it too.
+  [[nodiscard]] ThreadPool& pool() { return *pool_; }
   [[nodiscard]] Index num_envs() const { return static_cast<Index>(envs_.size()); }
   [[nodiscard]] Index observation_dim() const { return envs_.front().observation_dim(); }
   [[nodiscard]] Index task_dim() const { return envs_.front().env().task_dim(); }

@@ -12,18 +12,26 @@ namespace hyperx::nn {
 ///   KL = 1/2 sum_d [ logvar_p - logvar_q + (exp(logvar_q) + (mu_q - mu_p)^2) / exp(logvar_p) - 1
 ///   ].
 template <class Scalar>
-RowVector<Scalar> gaussian_kl(const MatrixRef<Scalar>& mu_q, const MatrixRef<Scalar>& logvar_q,
-                              const MatrixRef<Scalar>& mu_p, const MatrixRef<Scalar>& logvar_p) {
+void gaussian_kl(const MatrixRef<Scalar>& mu_q, const MatrixRef<Scalar>& logvar_q,
+                 const MatrixRef<Scalar>& mu_p, const MatrixRef<Scalar>& logvar_p,
+                 RowVector<Scalar>& out) {
   detail::require_shape("gaussian_kl: logvar_q", logvar_q, mu_q.rows(), mu_q.cols());
   detail::require_shape("gaussian_kl: mu_p", mu_p, mu_q.rows(), mu_q.cols());
   detail::require_shape("gaussian_kl: logvar_p", logvar_p, mu_q.rows(), mu_q.cols());
   const auto var_q = logvar_q.array().exp();
   const auto inv_var_p = (-logvar_p.array()).exp();
   const auto diff = (mu_q - mu_p).array();
-  return (Scalar(0.5) *
-          (logvar_p.array() - logvar_q.array() + (var_q + diff.square()) * inv_var_p - Scalar(1)))
-      .colwise()
-      .sum();
+  out = (Scalar(0.5) *
+         (logvar_p.array() - logvar_q.array() + (var_q + diff.square()) * inv_var_p - Scalar(1)))
+            .colwise()
+            .sum();
+}
+template <class Scalar>
+RowVector<Scalar> gaussian_kl(const MatrixRef<Scalar>& mu_q, const MatrixRef<Scalar>& logvar_q,
+                              const MatrixRef<Scalar>& mu_p, const MatrixRef<Scalar>& logvar_p) {
+  RowVector<Scalar> out;
+  gaussian_kl<Scalar>(mu_q, logvar_q, mu_p, logvar_p, out);
+  return out;
 }
 
 /// Gradients of sum_b w_b KL_b(q || p) with respect to all four arguments, where w = dkl
@@ -41,7 +49,7 @@ void gaussian_kl_backward(const MatrixRef<Scalar>& mu_q, const MatrixRef<Scalar>
   detail::require_shape("gaussian_kl_backward: mu_p", mu_p, mu_q.rows(), mu_q.cols());
   detail::require_shape("gaussian_kl_backward: logvar_p", logvar_p, mu_q.rows(), mu_q.cols());
   detail::require_shape("gaussian_kl_backward: dkl", dkl, 1, mu_q.cols());
-  const Matrix<Scalar> w = dkl.replicate(mu_q.rows(), 1);  // upstream weight of each entry
+  const auto w = dkl.replicate(mu_q.rows(), 1);  // upstream weight of each entry
   const auto inv_var_p = (-logvar_p.array()).exp();
   const auto var_q = logvar_q.array().exp();
   const auto diff = (mu_q - mu_p).array();
@@ -63,6 +71,17 @@ Matrix<Scalar> gaussian_sample(const MatrixRef<Scalar>& mu, const MatrixRef<Scal
   for (Index c = 0; c < eps.cols(); ++c)
     for (Index r = 0; r < eps.rows(); ++r) eps(r, c) = static_cast<Scalar>(rng.normal());
   return (mu.array() + (Scalar(0.5) * logvar.array()).exp() * eps.array()).matrix();
+}
+
+/// The same into `z`, reusing its storage.
+template <class Scalar>
+void gaussian_sample(const MatrixRef<Scalar>& mu, const MatrixRef<Scalar>& logvar, Rng& rng,
+                     Matrix<Scalar>& eps, Matrix<Scalar>& z) {
+  detail::require_shape("gaussian_sample: logvar", logvar, mu.rows(), mu.cols());
+  eps.resize(mu.rows(), mu.cols());
+  for (Index c = 0; c < eps.cols(); ++c)
+    for (Index r = 0; r < eps.rows(); ++r) eps(r, c) = static_cast<Scalar>(rng.normal());
+  z = (mu.array() + (Scalar(0.5) * logvar.array()).exp() * eps.array()).matrix();
 }
 
 /// Backward of `gaussian_sample`: dmu = dz, dlogvar = dz * eps * exp(logvar / 2) / 2.

@@ -31,6 +31,8 @@ struct GruCache {
   Matrix<Scalar> hn;        ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
   Matrix<Scalar> dgi;       ///< 3H x TB scratch: gradient of the input-side pre-activations
   Matrix<Scalar> dgh;       ///< 3H x TB scratch: gradient of the hidden-side pre-activations
+  Matrix<Scalar> gh;        ///< 3H x B scratch: one step's hidden-side projection
+  Matrix<Scalar> dh, dcarry;  ///< H x B scratch of backward
 };
 
 template <class Scalar>
@@ -94,7 +96,8 @@ class Gru {
     cache.n.resize(H, T * B);
     cache.hn.resize(H, T * B);
     hs.resize(H, T * B);
-    Matrix<Scalar> gh(3 * H, B);
+    Matrix<Scalar>& gh = cache.gh;
+    gh.resize(3 * H, B);
     for (Index t = 0; t < T; ++t) {
       auto hp = cache.h_prev.middleCols(t * B, B);
       if (t == 0)
@@ -132,7 +135,10 @@ class Gru {
     detail::require(truncate >= 0, "Gru::backward: truncate must be >= 0, got ", truncate);
     cache.dgi.resize(3 * H, T * B);
     cache.dgh.resize(3 * H, T * B);
-    Matrix<Scalar> dh(H, B), dcarry = Matrix<Scalar>::Zero(H, B);
+    Matrix<Scalar>& dh = cache.dh;
+    Matrix<Scalar>& dcarry = cache.dcarry;
+    dh.resize(H, B);
+    dcarry.setZero(H, B);
     const auto Whh = weight_hh();
     for (Index t = T; t-- > 0;) {
       const Index c = t * B;
@@ -193,8 +199,11 @@ class Gru {
 
   void check_sequence(const char* where, const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& h0,
                       const MaskRef& masks) const {
-    detail::require_rows((std::string(where) + ": input").c_str(), x, input_size());
-    detail::require_rows((std::string(where) + ": h0").c_str(), h0, hidden_size());
+    detail::require(x.rows() == input_size(), where, ": input: expected ", input_size(),
+                    " rows (features), got ", x.rows(), " (shape ", x.rows(), "x", x.cols(), ")");
+    detail::require(h0.rows() == hidden_size(), where, ": h0: expected ", hidden_size(),
+                    " rows (features), got ", h0.rows(), " (shape ", h0.rows(), "x", h0.cols(),
+                    ")");
     detail::require(h0.cols() > 0, where, ": h0 must have at least one column (the batch)");
     detail::require(x.cols() > 0 && x.cols() % h0.cols() == 0, where, ": input has ", x.cols(),
                     " columns; expected a positive multiple of the batch size ", h0.cols(),

@@ -43,6 +43,8 @@ class Linear {
   [[nodiscard]] ConstMatrixMap<Scalar> bias() const { return cthis().value(bias_); }
   [[nodiscard]] MatrixMap<Scalar> weight_grad() { return arena_->grad(weight_); }
   [[nodiscard]] MatrixMap<Scalar> bias_grad() { return arena_->grad(bias_); }
+  /// The arena's gradients as a backward target.
+  [[nodiscard]] GradientTarget<Scalar> arena_gradient_target() { return arena_->gradient_target(); }
 
   /// y = W x + b for a batch x (in x B); y (a matrix, or a row vector for one output) is
   /// resized to out x B, which reuses its storage when the size is unchanged.
@@ -63,12 +65,21 @@ class Linear {
   /// Given the forward input x and dL/dy, accumulates dL/dW += dy x^T and dL/db += sum_cols dy,
   /// and, when `dx` is not null, sets dL/dx = W^T dy.
   void backward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& dy, Matrix<Scalar>* dx) {
+    backward(x, dy, dx, arena_->gradient_target());
+  }
+  /// The same, accumulating the parameter gradients into `grads` (see GradientTarget).
+  void backward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& dy, Matrix<Scalar>* dx,
+                const GradientTarget<Scalar>& grads) {
     detail::require_rows("Linear::backward: input", x, in_features());
     detail::require_shape("Linear::backward: output gradient", dy, out_features(), x.cols());
-    gemm_add(weight_grad(), dy, x.transpose());
-    bias_grad() += dy.rowwise().sum();
+    gemm_add(grads(weight_), dy, x.transpose());
+    grads(bias_) += dy.rowwise().sum();
     if (dx) gemm(*dx, weight().transpose(), dy);
   }
+
+  /// The layer's parameters occupy [parameters_begin(), parameters_end()) of its arena.
+  [[nodiscard]] Index parameters_begin() const { return weight_.offset; }
+  [[nodiscard]] Index parameters_end() const { return bias_.offset + bias_.size(); }
 
  private:
   [[nodiscard]] const ParameterArena<Scalar>& cthis() const { return *arena_; }

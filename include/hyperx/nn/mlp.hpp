@@ -43,6 +43,9 @@ class Mlp {
   [[nodiscard]] std::size_t num_layers() const { return layers_.size(); }
   [[nodiscard]] Linear<Scalar>& layer(std::size_t l) { return layers_.at(l); }
   [[nodiscard]] const Linear<Scalar>& layer(std::size_t l) const { return layers_.at(l); }
+  /// The parameters of all layers occupy [parameters_begin(), parameters_end()) of the arena.
+  [[nodiscard]] Index parameters_begin() const { return layers_.front().parameters_begin(); }
+  [[nodiscard]] Index parameters_end() const { return layers_.back().parameters_end(); }
   [[nodiscard]] Activation activation_of(std::size_t l) const {
     return l + 1 == layers_.size() ? output_ : hidden_;
   }
@@ -84,6 +87,11 @@ class Mlp {
   /// Backward pass from dL/d(output): accumulates every layer's parameter gradients and,
   /// when `dx` is not null, sets dL/d(input).
   void backward(const MatrixRef<Scalar>& dy, MlpCache<Scalar>& cache, Matrix<Scalar>* dx) {
+    backward(dy, cache, dx, layers_.front().arena_gradient_target());
+  }
+  /// The same, accumulating the parameter gradients into `grads` (see GradientTarget).
+  void backward(const MatrixRef<Scalar>& dy, MlpCache<Scalar>& cache, Matrix<Scalar>* dx,
+                const GradientTarget<Scalar>& grads) {
     detail::require(cache.a.size() == layers_.size() + 1,
                     "Mlp::backward: the cache does not come from this Mlp's forward pass");
     detail::require_shape("Mlp::backward: output gradient", dy, out_features(),
@@ -92,7 +100,7 @@ class Mlp {
     for (std::size_t l = layers_.size(); l-- > 0;) {
       activation_backward(activation_of(l), cache.a[l + 1], cache.grad);
       Matrix<Scalar>* down = l > 0 ? &cache.next_grad : dx;
-      layers_[l].backward(cache.a[l], cache.grad, down);
+      layers_[l].backward(cache.a[l], cache.grad, down, grads);
       if (l > 0) cache.grad.swap(cache.next_grad);
     }
   }

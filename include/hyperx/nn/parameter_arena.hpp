@@ -17,6 +17,20 @@ struct Param {
   [[nodiscard]] Index size() const { return rows * cols; }
 };
 
+/// Where a backward pass accumulates parameter gradients: a buffer laid out like the arena's
+/// gradients from offset `begin` on. The arena's own gradients are the target {grads, 0}. A
+/// parallel loop gives each of its shards a zeroed buffer covering one model's range and adds
+/// the buffers into the arena in shard order afterwards, so that the sum does not depend on
+/// how many threads computed the shards.
+template <class Scalar>
+struct GradientTarget {
+  Scalar* data = nullptr;
+  Index begin = 0;
+  [[nodiscard]] MatrixMap<Scalar> operator()(const Param& p) const {
+    return MatrixMap<Scalar>(data + (p.offset - begin), p.rows, p.cols);
+  }
+};
+
 /// The parameters of one model as one flat values vector and one flat gradients vector.
 ///
 /// Layers register their tensors with `add` and keep the returned `Param`; they read and
@@ -69,6 +83,9 @@ class ParameterArena {
   [[nodiscard]] ConstMatrixMap<Scalar> grad(const Param& p) const {
     return ConstMatrixMap<Scalar>(grads_.data() + p.offset, p.rows, p.cols);
   }
+
+  /// The arena's own gradients as the target of a backward pass.
+  [[nodiscard]] GradientTarget<Scalar> gradient_target() { return {grads_.data(), 0}; }
 
   /// All parameter values, one flat vector.
   [[nodiscard]] Vector<Scalar>& values() { return values_; }

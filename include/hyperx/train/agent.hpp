@@ -47,7 +47,9 @@ double last_rnd_loss(B& b) {
 
 /// Options of an agent that do not change its results.
 struct AgentOptions {
-  unsigned threads = 1;  ///< threads stepping the environments (results do not depend on it)
+  /// Threads of one iteration: the environments' steps and the decoder grid of the VAE update
+  /// (fixed shards added in a fixed order: the results do not depend on the number).
+  unsigned threads = 1;
 };
 
 /// Agent<Encoder, BonusModel, Optimizer, Env>: trains a policy pi(a | s, b) on the hyper-state
@@ -103,6 +105,8 @@ class Agent {
                Rng(seed).stream(2)()),
         act_rng_(Rng(seed).stream(4)),
         update_rng_(Rng(seed).stream(5)) {
+    if constexpr (requires(ThreadPool* p) { vae_.set_thread_pool(p); })
+      vae_.set_thread_pool(&venv_.pool());
     obs_ = venv_.reset();
     tasks_ = venv_.tasks();
     belief_ = prior_of(venv_, config_.run.num_processes);

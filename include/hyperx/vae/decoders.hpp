@@ -23,6 +23,8 @@ struct TransitionEmbedding {
   Matrix<Scalar> prev_obs, actions, next_obs;  ///< inputs (actions after the optional tanh)
   std::vector<Matrix<Scalar>> parts;           ///< each part's embedding, in input order
   Matrix<Scalar> e;                            ///< concatenated decoder input (without the latent)
+  Matrix<Scalar> de;                           ///< dL/de, for backward_embedding
+  Matrix<Scalar> d_part;                       ///< scratch of backward_embedding
 };
 
 /// The parts of a transition (s_t, a_t, s_{t+1}) a decoder can take as input.
@@ -54,7 +56,10 @@ class TransitionDecoder {
              const MatrixRef<Scalar>& next_obs, TransitionEmbedding<Scalar>& t) const {
     t.prev_obs = prev_obs;
     t.next_obs = next_obs;
-    t.actions = squash_ ? Matrix<Scalar>(actions.array().tanh().matrix()) : Matrix<Scalar>(actions);
+    if (squash_)
+      t.actions = actions.array().tanh().matrix();
+    else
+      t.actions = actions;
     t.parts.resize(inputs_.size());
     Index rows = 0;
     for (std::size_t p = 0; p < inputs_.size(); ++p) {
@@ -70,11 +75,12 @@ class TransitionDecoder {
   }
 
   /// Accumulates the embeddings' parameter gradients from dL/de (rows as `embed` stacked them).
-  void backward_embedding(const TransitionEmbedding<Scalar>& t, const Matrix<Scalar>& de) {
+  void backward_embedding(TransitionEmbedding<Scalar>& t, const Matrix<Scalar>& de) {
     Index r = 0;
     for (std::size_t p = 0; p < inputs_.size(); ++p) {
       const Index rows = t.parts[p].rows();
-      Matrix<Scalar> d = de.middleRows(r, rows);
+      Matrix<Scalar>& d = t.d_part;
+      d = de.middleRows(r, rows);
       r += rows;
       extractor(inputs_[p]).backward(input(t, inputs_[p]), t.parts[p], d);
     }
@@ -156,11 +162,14 @@ class TaskDecoder {
                        const MatrixRef<Scalar>& tasks, const std::vector<Index>& ids,
                        Matrix<Scalar>* dZ, Scalar scale = 1) {
     const Index n = static_cast<Index>(z_cols.size());
-    Matrix<Scalar> x(Z.rows(), n);
+    nn::MlpCache<Scalar>& cache = cache_;
+    cache.a.resize(1);
+    Matrix<Scalar>& x = cache.a[0];
+    x.resize(Z.rows(), n);
     for (Index j = 0; j < n; ++j) x.col(j) = Z.col(z_cols[std::size_t(j)]);
-    nn::MlpCache<Scalar> cache;
-    const Matrix<Scalar>& y = mlp_.forward(x, cache);
-    Matrix<Scalar> dy(y.rows(), n);
+    const Matrix<Scalar>& y = mlp_.forward_cached(cache);
+    Matrix<Scalar>& dy = dy_;
+    dy.resize(y.rows(), n);
     Scalar loss = 0;
     if (type_ == TaskPrediction::Description) {
       detail::require_rows("TaskDecoder: tasks", tasks, y.rows());
@@ -171,7 +180,8 @@ class TaskDecoder {
         dy.col(j) *= Scalar(2) * w * scale;
       }
     } else {
-      std::vector<Index> labels(static_cast<std::size_t>(n));
+      std::vector<Index>& labels = labels_;
+      labels.resize(static_cast<std::size_t>(n));
       for (Index j = 0; j < n; ++j)
         labels[std::size_t(j)] = ids.at(std::size_t(task_of[std::size_t(j)]));
       using C = nn::Categorical<Scalar>;
@@ -179,10 +189,9 @@ class TaskDecoder {
       loss = -(C::log_prob(y, labels).array() * w.array()).sum();
       dy = C::backward(y, labels, -scale * w, RowVector<Scalar>::Zero(n));
     }
-    Matrix<Scalar> dx;
-    mlp_.backward(dy, cache, &dx);
+    mlp_.backward(dy, cache, dZ ? &dx_ : nullptr);
     if (dZ)
-      for (Index j = 0; j < n; ++j) dZ->col(z_cols[std::size_t(j)]) += dx.col(j);
+      for (Index j = 0; j < n; ++j) dZ->col(z_cols[std::size_t(j)]) += dx_.col(j);
     return loss;
   }
 
@@ -206,6 +215,10 @@ class TaskDecoder {
 
   TaskPrediction type_;
   nn::Mlp<Scalar> mlp_;
+  // Kept between calls of weighted_loss, so that a steady-state update allocates nothing.
+  nn::MlpCache<Scalar> cache_;
+  Matrix<Scalar> dy_, dx_;
+  std::vector<Index> labels_;
 };
 
 }  // namespace hyperx::vae

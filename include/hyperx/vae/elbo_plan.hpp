@@ -33,12 +33,25 @@ struct ElboPlan {
   /// with equal lengths, terms and decodes uniformly with replacement; with unequal lengths,
   /// terms per trajectory without replacement (unless more are asked than exist) and decodes
   /// with replacement.
+  /// The decodes of each trajectory form one shard (DecodePairs), so the decoder grid runs in
+  /// parallel over trajectories.
   static ElboPlan build(const std::vector<Index>& lengths, Index T, const VaeConfig& c, Rng& rng) {
+    ElboPlan p;
+    p.assign(lengths, T, c, rng);
+    return p;
+  }
+
+  /// The same in place, reusing this plan's storage.
+  void assign(const std::vector<Index>& lengths, Index T, const VaeConfig& c, Rng& rng) {
     const Index B = Index(lengths.size());
     detail::require(B > 0, "ElboPlan: expected at least one trajectory");
     const bool equal =
         std::adjacent_find(lengths.begin(), lengths.end(), std::not_equal_to<>()) == lengths.end();
-    ElboPlan p;
+    ElboPlan& p = *this;
+    for (auto* v : {&elbo_col, &elbo_t, &elbo_traj}) v->clear();
+    kl_weight.clear();
+    task_weight.clear();
+    decodes.clear();
     const Scalar per_traj_rec = Scalar(1) / Scalar(B);
     const Scalar per_traj_kl =
         c.kl_over_trajectories == Reduction::Mean ? Scalar(1) / Scalar(B) : Scalar(1);
@@ -49,13 +62,16 @@ struct ElboPlan {
       detail::require(L >= 0 && L <= T, "ElboPlan: lengths[", b, "] = ", L, " is outside [0, ", T,
                       "]");
       // ELBO terms of this trajectory.
-      std::vector<Index> terms;
+      p.decodes.begin_shard();
+      std::vector<Index>& terms = terms_;
+      terms.clear();
       if (c.vae_subsample_elbos) {
         const Index n = *c.vae_subsample_elbos;
         if (equal || n > L + 1) {
           for (Index i = 0; i < n; ++i) terms.push_back(Index(rng.below(std::uint64_t(L + 1))));
         } else {
-          std::vector<Index> all(static_cast<std::size_t>(L + 1));
+          std::vector<Index>& all = all_;
+          all.resize(static_cast<std::size_t>(L + 1));
           std::iota(all.begin(), all.end(), Index(0));
           for (Index i = 0; i < n; ++i)
             std::swap(all[std::size_t(i)],
@@ -88,8 +104,10 @@ struct ElboPlan {
         }
       }
     }
-    return p;
   }
+
+ private:
+  std::vector<Index> terms_, all_;  // scratch of assign
 };
 
 }  // namespace hyperx::vae

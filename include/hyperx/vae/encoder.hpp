@@ -30,6 +30,10 @@ struct EncoderCache {
   RowVector<Scalar> keep;                            ///< encode_rollout: 1 - done per column
   typename nn::Gru<Scalar>::StepWorkspace gru_step;  ///< step: the GRU's acting step
   Matrix<Scalar> zeros;                              ///< prior: the zero hidden state
+  // Scratch of encode and backward, kept so that a steady-state update allocates nothing.
+  Matrix<Scalar> h0, hs, dhs, dhead, dtmp, dh, dx, demb, da, ds, dr;
+  RowVector<Scalar> masks;  ///< encode_rollout: the GRU's reset masks
+  Belief<Scalar> all;  ///< encode_running: the beliefs of every step
 };
 
 template <class Scalar>
@@ -115,9 +119,9 @@ class RnnEncoder {
     embed(actions, states, rewards, c);
     c.h.resize(hidden_size(), (T + 1) * B);
     c.h.leftCols(B).setZero();
-    Matrix<Scalar> hs;
-    gru_.forward(c.gru_in, Matrix<Scalar>::Zero(hidden_size(), B), hs, c.gru);
-    c.h.rightCols(T * B) = hs;
+    c.h0.setZero(hidden_size(), B);
+    gru_.forward(c.gru_in, c.h0, c.hs, c.gru);
+    c.h.rightCols(T * B) = c.hs;
     heads(c.h, out, c);
   }
 
@@ -127,9 +131,16 @@ class RnnEncoder {
   void encode_running(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
                       const MatrixRef<Scalar>& rewards, const std::vector<Index>& lengths,
                       Belief<Scalar>& belief, Matrix<Scalar>& hidden) const {
-    const Index B = Index(lengths.size());
     EncoderCache<Scalar> enc;
-    Belief<Scalar> all;
+    encode_running(actions, states, rewards, lengths, belief, hidden, enc);
+  }
+  /// The same with what it computes on the way in `enc`.
+  void encode_running(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+                      const MatrixRef<Scalar>& rewards, const std::vector<Index>& lengths,
+                      Belief<Scalar>& belief, Matrix<Scalar>& hidden,
+                      EncoderCache<Scalar>& enc) const {
+    const Index B = Index(lengths.size());
+    Belief<Scalar>& all = enc.all;
     encode(actions, states, rewards, B, enc, all);
     belief.mean.resize(latent_dim(), B);
     belief.logvar.resize(latent_dim(), B);
@@ -148,11 +159,10 @@ class RnnEncoder {
                 EncoderCache<Scalar>& c) {
     const Index T = c.steps, B = c.batch;
     detail::require(T > 0, "RnnEncoder::backward: no encoding to differentiate (run encode first)");
-    const Matrix<Scalar> dh = backward_heads(dmean, dlogvar, c);
+    const Matrix<Scalar>& dh = backward_heads(dmean, dlogvar, c);
     // The prior's columns start from a constant zero state: nothing flows further from them.
-    Matrix<Scalar> dx;
-    gru_.backward(dh.rightCols(T * B), c.gru, &dx, nullptr, tbptt_);
-    backward_inputs(dx, c);
+    gru_.backward(dh.rightCols(T * B), c.gru, &c.dx, nullptr, tbptt_);
+    backward_inputs(c.dx, c);
   }
 
   /// Encodes one rollout of T steps of B environments (time-major; step t holds (a_t, s_{t+1},
@@ -178,9 +188,10 @@ class RnnEncoder {
     embed(actions, states, rewards, c);
     // keep(t B + b) = 1 - done: whether the state after step t carries into step t + 1.
     c.keep = (1.0 - done.array()).matrix().template cast<Scalar>();
-    RowVector<Scalar> masks = RowVector<Scalar>::Ones(T * B);
+    RowVector<Scalar>& masks = c.masks;
+    masks.setOnes(T * B);
     masks.tail((T - 1) * B) = c.keep.head((T - 1) * B);
-    Matrix<Scalar> hs;
+    Matrix<Scalar>& hs = c.hs;
     gru_.forward(c.gru_in, h0, masks, hs, c.gru);
     c.h.resize(hidden_size(), T * B);
     c.h.leftCols(B) = h0;
@@ -197,44 +208,44 @@ class RnnEncoder {
     detail::require(T > 0 && c.keep.size() == T * B,
                     "RnnEncoder::backward_rollout: no rollout to differentiate (run "
                     "encode_rollout first)");
-    const Matrix<Scalar> dh = backward_heads(dmean, dlogvar, c);
+    const Matrix<Scalar>& dh = backward_heads(dmean, dlogvar, c);
     // b_{t+1} read h_{t+1} only where step t did not end the meta-episode; b_T is not a column.
-    Matrix<Scalar> dhs = Matrix<Scalar>::Zero(hidden_size(), T * B);
+    Matrix<Scalar>& dhs = c.dhs;
+    dhs.setZero(hidden_size(), T * B);
     dhs.leftCols((T - 1) * B) = dh.rightCols((T - 1) * B) * c.keep.head((T - 1) * B).asDiagonal();
-    Matrix<Scalar> dx;
-    gru_.backward(dhs, c.gru, &dx, nullptr, 0);
-    backward_inputs(dx, c);
+    gru_.backward(dhs, c.gru, &c.dx, nullptr, 0);
+    backward_inputs(c.dx, c);
   }
 
  private:
-  /// dL/d(heads' input) -> dL/dh through the layers after the GRU.
-  Matrix<Scalar> backward_heads(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar,
-                                EncoderCache<Scalar>& c) {
+  /// dL/d(heads' input) -> dL/dh through the layers after the GRU (kept in c).
+  const Matrix<Scalar>& backward_heads(const Matrix<Scalar>& dmean, const Matrix<Scalar>& dlogvar,
+                                       EncoderCache<Scalar>& c) {
     detail::require_shape("RnnEncoder::backward: dmean", dmean, latent_dim(), c.head_in.cols());
     detail::require_shape("RnnEncoder::backward: dlogvar", dlogvar, latent_dim(), c.head_in.cols());
-    Matrix<Scalar> dhead, dtmp;
-    mu_.backward(c.head_in, dmean, &dhead);
-    logvar_.backward(c.head_in, dlogvar, &dtmp);
-    dhead += dtmp;
-    if (!after_) return dhead;
-    Matrix<Scalar> dh;
-    after_->backward(dhead, c.after, &dh);
-    return dh;
+    mu_.backward(c.head_in, dmean, &c.dhead);
+    logvar_.backward(c.head_in, dlogvar, &c.dtmp);
+    c.dhead += c.dtmp;
+    if (!after_) return c.dhead;
+    after_->backward(c.dhead, c.after, &c.dh);
+    return c.dh;
   }
 
   /// dL/d(GRU input) -> the layers before the GRU and the three embeddings.
   void backward_inputs(Matrix<Scalar>& dx, EncoderCache<Scalar>& c) {
-    Matrix<Scalar> demb;
+    Matrix<Scalar>& demb = c.demb;
     if (before_) {
       before_->backward(dx, c.before, &demb);
     } else {
       demb.swap(dx);
     }
     const Index na = c.ea.rows(), ns = c.es.rows(), nr = c.er.rows();
-    Matrix<Scalar> da = demb.topRows(na), ds = demb.middleRows(na, ns), dr = demb.bottomRows(nr);
-    embed_action_.backward(c.actions, c.ea, da);
-    embed_state_.backward(c.states, c.es, ds);
-    embed_reward_.backward(c.rewards, c.er, dr);
+    c.da = demb.topRows(na);
+    c.ds = demb.middleRows(na, ns);
+    c.dr = demb.bottomRows(nr);
+    embed_action_.backward(c.actions, c.ea, c.da);
+    embed_state_.backward(c.states, c.es, c.ds);
+    embed_reward_.backward(c.rewards, c.er, c.dr);
   }
 
   static Index input_width(const VaeConfig& c) {

@@ -5,24 +5,50 @@
 #include <algorithm>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "hyperx/core/thread_pool.hpp"
 #include "hyperx/nn/mlp.hpp"
 
 namespace hyperx::vae {
 
 /// The (latent column, transition column, weight) pairs a decoder is evaluated on: for the
 /// ELBO, every ELBO term t of a trajectory against every transition k of it.
+///
+/// The pairs may be cut into shards (`begin_shard`) that touch disjoint latent and transition
+/// columns, such as one trajectory each: the shards are then computed in parallel and their
+/// results added in shard order, so the sum is the same for any number of threads.
 template <class Scalar>
 struct DecodePairs {
   std::vector<Index> z;        ///< column of the latent sample
   std::vector<Index> e;        ///< column of the embedded transition (and of its target)
   std::vector<Scalar> weight;  ///< weight of the pair's loss in the total
+  std::vector<Index> shard_begin;  ///< first pair of each shard (empty: one shard of all pairs)
+
   [[nodiscard]] Index size() const { return static_cast<Index>(z.size()); }
   void push(Index zc, Index ec, Scalar w) {
     z.push_back(zc);
     e.push_back(ec);
     weight.push_back(w);
+  }
+  /// The pairs pushed from now on belong to a new shard.
+  void begin_shard() { shard_begin.push_back(size()); }
+  /// Empties the pairs, keeping their storage.
+  void clear() {
+    z.clear();
+    e.clear();
+    weight.clear();
+    shard_begin.clear();
+  }
+  [[nodiscard]] Index shards() const {
+    return shard_begin.empty() ? 1 : static_cast<Index>(shard_begin.size());
+  }
+  /// Pairs [first, second) of shard s.
+  [[nodiscard]] std::pair<Index, Index> shard(Index s) const {
+    if (shard_begin.empty()) return {0, size()};
+    const auto i = std::size_t(s);
+    return {shard_begin[i], i + 1 < shard_begin.size() ? shard_begin[i + 1] : size()};
   }
 };
 
@@ -63,51 +89,77 @@ class SplitInputMlp {
 
   /// Weighted squared error  L = sum_j w_j mean_d (y_j - target(:, e_j))_d^2  over the pairs.
   /// Accumulates `scale` times the gradients: into the parameters, and into dZ and dE (when not
-  /// null; sized like Z and E). Z: latent_dim x NZ, E: embed_dim x NE, target: out x NE.
+  /// null; sized like Z and E). Z: latent_dim x NZ, E: embed_dim x NE, target: out x NE. The
+  /// shards of `pairs` run on `pool` when one is given; the result is the same without it.
   Scalar weighted_mse(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
                       const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
-                      Matrix<Scalar>* dZ, Matrix<Scalar>* dE, Scalar scale = 1) {
+                      Matrix<Scalar>* dZ, Matrix<Scalar>* dE, Scalar scale = 1,
+                      ThreadPool* pool = nullptr) {
     check(Z, E, target, pairs);
+    first_layer(Z, E);
     const Index h1 = first_->out_features();
-    const auto W = first_->weight();
-    Matrix<Scalar> A = W.leftCols(latent_dim_) * Z;  // W_z Z
-    Matrix<Scalar> C = W.rightCols(embed_dim_) * E;  // W_e E + b
-    C.colwise() += first_->bias().col(0);
-    Matrix<Scalar> dA = Matrix<Scalar>::Zero(h1, Z.cols()), dC = Matrix<Scalar>::Zero(h1, E.cols());
-    double loss = 0;  // accumulated in double: up to ~1e5 terms
-    nn::MlpCache<Scalar> cache;
-    cache.a.resize(1);
-    Matrix<Scalar> dy, dh;
-    for (Index g0 = 0; g0 < pairs.size(); g0 += chunk) {
-      const Index n = std::min(chunk, pairs.size() - g0);
-      Matrix<Scalar>& p = cache.a[0];
-      p.resize(h1, n);
-      for (Index j = 0; j < n; ++j) p.col(j) = A.col(pairs.z[g0 + j]) + C.col(pairs.e[g0 + j]);
-      if (rest_) nn::activate(nn::Activation::ReLU, p);
-      const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(cache) : p;
-      dy.resize(out_dim_, n);
-      for (Index j = 0; j < n; ++j) {
-        const Scalar w = pairs.weight[std::size_t(g0 + j)] / Scalar(out_dim_);
-        dy.col(j) = y.col(j) - target.col(pairs.e[g0 + j]);
-        loss += double(w * dy.col(j).squaredNorm());
-        dy.col(j) *= Scalar(2) * w * scale;
+    dA_.setZero(h1, Z.cols());
+    dC_.setZero(h1, E.cols());
+    const Index S = pairs.shards();
+    const unsigned threads = pool ? pool->threads() : 1;
+    if (scratch_.size() < threads) scratch_.resize(threads);
+    if (Index(shards_.size()) < S) shards_.resize(std::size_t(S));
+    const Index g_begin = rest_ ? rest_->parameters_begin() : 0;
+    const Index g_size = rest_ ? rest_->parameters_end() - g_begin : 0;
+    // One shard: its pairs in chunks, forward, loss and backward fused per chunk so that the
+    // working set stays in cache. The chunk's first-layer gradient is scattered into dA and dC
+    // (columns no other shard touches); the later layers' gradients go to the shard's buffer.
+    const auto run_shard = [&](Index s, unsigned worker) {
+      Shard& out = shards_[std::size_t(s)];
+      Scratch& w = scratch_[worker];
+      out.loss = 0;  // accumulated in double: up to ~1e5 terms
+      out.grads.setZero(g_size);
+      const nn::GradientTarget<Scalar> grads{out.grads.data(), g_begin};
+      const auto [begin, end] = pairs.shard(s);
+      w.cache.a.resize(1);
+      for (Index g0 = begin; g0 < end; g0 += chunk) {
+        const Index n = std::min(chunk, end - g0);
+        Matrix<Scalar>& p = w.cache.a[0];
+        gather_first_layer(pairs, g0, n, p);
+        if (rest_) nn::activate(nn::Activation::ReLU, p);
+        const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
+        w.dy.resize(out_dim_, n);
+        for (Index j = 0; j < n; ++j) {
+          const Scalar wj = pairs.weight[std::size_t(g0 + j)] / Scalar(out_dim_);
+          w.dy.col(j) = y.col(j) - target.col(pairs.e[g0 + j]);
+          out.loss += double(wj * w.dy.col(j).squaredNorm());
+          w.dy.col(j) *= Scalar(2) * wj * scale;
+        }
+        if (rest_) {
+          rest_->backward(w.dy, w.cache, &w.dh, grads);
+          nn::activation_backward(nn::Activation::ReLU, w.cache.a[0], w.dh);
+        } else {
+          w.dh.swap(w.dy);
+        }
+        for (Index j = 0; j < n; ++j) {
+          dA_.col(pairs.z[g0 + j]) += w.dh.col(j);
+          dC_.col(pairs.e[g0 + j]) += w.dh.col(j);
+        }
       }
-      if (rest_) {
-        rest_->backward(dy, cache, &dh);
-        nn::activation_backward(nn::Activation::ReLU, cache.a[0], dh);
-      } else {
-        dh.swap(dy);
-      }
-      for (Index j = 0; j < n; ++j) {
-        dA.col(pairs.z[g0 + j]) += dh.col(j);
-        dC.col(pairs.e[g0 + j]) += dh.col(j);
-      }
+    };
+    if (pool && S > 1)
+      pool->parallel_for(S, run_shard);
+    else
+      for (Index s = 0; s < S; ++s) run_shard(s, 0);
+    // The shards' results, added in shard order.
+    double loss = 0;
+    const nn::GradientTarget<Scalar> arena = first_->arena_gradient_target();
+    for (Index s = 0; s < S; ++s) {
+      const Shard& sh = shards_[std::size_t(s)];
+      loss += sh.loss;
+      if (g_size > 0) Eigen::Map<Vector<Scalar>>(arena.data + g_begin, g_size) += sh.grads;
     }
-    nn::gemm_add(first_->weight_grad().leftCols(latent_dim_), dA, Z.transpose());
-    nn::gemm_add(first_->weight_grad().rightCols(embed_dim_), dC, E.transpose());
-    first_->bias_grad() += dC.rowwise().sum();
-    if (dZ) nn::gemm_add(*dZ, W.leftCols(latent_dim_).transpose(), dA);
-    if (dE) nn::gemm_add(*dE, W.rightCols(embed_dim_).transpose(), dC);
+    const auto W = first_->weight();
+    nn::gemm_add(first_->weight_grad().leftCols(latent_dim_), dA_, Z.transpose());
+    nn::gemm_add(first_->weight_grad().rightCols(embed_dim_), dC_, E.transpose());
+    first_->bias_grad() += dC_.rowwise().sum();
+    if (dZ) nn::gemm_add(*dZ, W.leftCols(latent_dim_).transpose(), dA_);
+    if (dE) nn::gemm_add(*dE, W.rightCols(embed_dim_).transpose(), dC_);
     return static_cast<Scalar>(loss);
   }
 
@@ -147,34 +199,36 @@ class SplitInputMlp {
     return loss;
   }
 
-  /// Squared error per pair, mean over output dimensions (no gradients): the HyperX error bonus.
+  /// Squared error per pair, mean over output dimensions (no gradients): the HyperX error
+  /// bonus. `out` is resized to the number of pairs.
+  void mse_per_pair(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
+                    const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
+                    RowVector<Scalar>& out) {
+    check(Z, E, target, pairs);
+    first_layer(Z, E);
+    if (scratch_.empty()) scratch_.resize(1);
+    Scratch& w = scratch_[0];
+    w.cache.a.resize(1);
+    Matrix<Scalar>& p = w.cache.a[0];
+    gather_first_layer(pairs, 0, pairs.size(), p);
+    if (rest_) nn::activate(nn::Activation::ReLU, p);
+    const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
+    out.resize(pairs.size());
+    for (Index j = 0; j < pairs.size(); ++j)
+      out(j) = (y.col(j) - target.col(pairs.e[j])).squaredNorm() / Scalar(out_dim_);
+  }
   [[nodiscard]] RowVector<Scalar> mse_per_pair(const MatrixRef<Scalar>& Z,
                                                const MatrixRef<Scalar>& E,
                                                const MatrixRef<Scalar>& target,
-                                               const DecodePairs<Scalar>& pairs) const {
-    check(Z, E, target, pairs);
-    const auto W = first_->weight();
-    Matrix<Scalar> A = W.leftCols(latent_dim_) * Z;
-    Matrix<Scalar> C = W.rightCols(embed_dim_) * E;
-    C.colwise() += first_->bias().col(0);
-    Matrix<Scalar> p(A.rows(), pairs.size());
-    for (Index j = 0; j < pairs.size(); ++j) p.col(j) = A.col(pairs.z[j]) + C.col(pairs.e[j]);
-    Matrix<Scalar> y;
-    if (rest_) {
-      nn::activate(nn::Activation::ReLU, p);
-      y = rest_->forward(p);
-    } else {
-      y.swap(p);
-    }
-    RowVector<Scalar> out(pairs.size());
-    for (Index j = 0; j < pairs.size(); ++j)
-      out(j) = (y.col(j) - target.col(pairs.e[j])).squaredNorm() / Scalar(out_dim_);
+                                               const DecodePairs<Scalar>& pairs) {
+    RowVector<Scalar> out;
+    mse_per_pair(Z, E, target, pairs, out);
     return out;
   }
 
  private:
   void check(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
-             const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs) const {
+             const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs) {
     detail::require_rows("SplitInputMlp: latents", Z, latent_dim_);
     detail::require_rows("SplitInputMlp: embeddings", E, embed_dim_);
     detail::require_shape("SplitInputMlp: targets", target, out_dim_, E.cols());
@@ -185,11 +239,61 @@ class SplitInputMlp {
           pairs.z[j] >= 0 && pairs.z[j] < Z.cols() && pairs.e[j] >= 0 && pairs.e[j] < E.cols(),
           "SplitInputMlp: pair ", j, " = (", pairs.z[j], ", ", pairs.e[j], ") is outside ",
           Z.cols(), " latents x ", E.cols(), " transitions");
+    if (pairs.shard_begin.empty()) return;
+    // Shards run in parallel: each latent and transition column may belong to one only.
+    detail::require(pairs.shard_begin.front() == 0 &&
+                        std::is_sorted(pairs.shard_begin.begin(), pairs.shard_begin.end()) &&
+                        pairs.shard_begin.back() <= pairs.size(),
+                    "SplitInputMlp: pairs: shard_begin must rise from 0 to at most the ",
+                    pairs.size(), " pairs");
+    owner_.assign(std::size_t(Z.cols() + E.cols()), -1);
+    for (Index s = 0; s < pairs.shards(); ++s) {
+      const auto [begin, end] = pairs.shard(s);
+      for (Index j = begin; j < end; ++j)
+        for (const Index col : {pairs.z[j], Z.cols() + pairs.e[j]}) {
+          Index& o = owner_[std::size_t(col)];
+          detail::require(o < 0 || o == s, "SplitInputMlp: pairs: shards ", o, " and ", s,
+                          " share ", col < Z.cols() ? "latent " : "transition ",
+                          col < Z.cols() ? col : col - Z.cols(),
+                          "; shards must touch disjoint columns");
+          o = s;
+        }
+    }
   }
+
+  /// A = W_z Z and C = W_e E + b, the two halves of the first layer.
+  void first_layer(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E) {
+    const auto W = first_->weight();
+    nn::gemm(A_, W.leftCols(latent_dim_), Z);
+    nn::gemm(C_, W.rightCols(embed_dim_), E);
+    C_.colwise() += first_->bias().col(0);
+  }
+  /// p(:, j) = A(:, z_{g0+j}) + C(:, e_{g0+j}) for j < n: the first pre-activation of the pairs.
+  void gather_first_layer(const DecodePairs<Scalar>& pairs, Index g0, Index n,
+                          Matrix<Scalar>& p) const {
+    p.resize(A_.rows(), n);
+    for (Index j = 0; j < n; ++j) p.col(j) = A_.col(pairs.z[g0 + j]) + C_.col(pairs.e[g0 + j]);
+  }
+
+  /// What one thread needs for one chunk of pairs (never part of a result).
+  struct Scratch {
+    nn::MlpCache<Scalar> cache;
+    Matrix<Scalar> dy, dh;
+  };
+  /// What one shard adds to the result.
+  struct Shard {
+    Vector<Scalar> grads;  ///< gradients of the layers after the first
+    double loss = 0;
+  };
 
   Index latent_dim_, embed_dim_, out_dim_;
   std::optional<nn::Linear<Scalar>> first_;
   std::optional<nn::Mlp<Scalar>> rest_;
+  // Kept between calls, so that a steady-state update allocates nothing.
+  Matrix<Scalar> A_, C_, dA_, dC_;
+  std::vector<Scratch> scratch_;
+  std::vector<Shard> shards_;
+  std::vector<Index> owner_;
 };
 
 }  // namespace hyperx::vae

@@ -21,6 +21,7 @@ struct TrajectoryBatch {
   Matrix<Scalar> tasks;         ///< task_dim x B (may be empty when no task decoder is used)
   std::vector<Index> task_ids;  ///< B ids (used by the Id task decoder)
   std::vector<Index> lengths;   ///< B lengths, each in [0, T]
+  std::vector<Index> slots;     ///< where a buffer took the B trajectories from (else empty)
 
   [[nodiscard]] Index batch() const { return static_cast<Index>(lengths.size()); }
   [[nodiscard]] Index steps() const { return batch() > 0 ? rewards.cols() / batch() : 0; }

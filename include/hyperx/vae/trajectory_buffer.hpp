@@ -84,26 +84,39 @@ class TrajectoryBuffer {
   /// `count` distinct finished trajectories drawn uniformly (all of them if fewer are stored),
   /// as a time-major batch of `horizon` steps.
   [[nodiscard]] TrajectoryBatch<Scalar> sample(Index count, Rng& rng) const {
+    TrajectoryBatch<Scalar> out;
+    sample(count, rng, out);
+    return out;
+  }
+  /// The same into `out`, reusing its storage.
+  void sample(Index count, Rng& rng, TrajectoryBatch<Scalar>& out) const {
     detail::require(size_ > 0,
                     "TrajectoryBuffer::sample: the buffer holds no finished trajectory yet");
     detail::require_positive("TrajectoryBuffer::sample: count", count);
     const Index n = std::min(count, size_);
     // Partial Fisher-Yates over the stored slots: n distinct indices.
-    std::vector<Index> slots(static_cast<std::size_t>(size_));
+    std::vector<Index>& slots = out.slots;
+    slots.resize(static_cast<std::size_t>(size_));
     std::iota(slots.begin(), slots.end(), Index(0));
     for (Index k = 0; k < n; ++k)
       std::swap(slots[std::size_t(k)],
                 slots[std::size_t(k + Index(rng.below(std::uint64_t(size_ - k))))]);
     slots.resize(std::size_t(n));
-    return gather(store_, slots, lengths_);
+    gather(store_, lengths_, out);
   }
 
   /// The running trajectories of all environments (lengths = steps since their meta-episode
   /// began), for re-encoding with the current encoder.
   [[nodiscard]] TrajectoryBatch<Scalar> running() const {
-    std::vector<Index> all(static_cast<std::size_t>(n_));
-    std::iota(all.begin(), all.end(), Index(0));
-    return gather(running_, all, running_len_);
+    TrajectoryBatch<Scalar> out;
+    running(out);
+    return out;
+  }
+  /// The same into `out`, reusing its storage.
+  void running(TrajectoryBatch<Scalar>& out) const {
+    out.slots.resize(static_cast<std::size_t>(n_));
+    std::iota(out.slots.begin(), out.slots.end(), Index(0));
+    gather(running_, running_len_, out);
   }
 
   /// Saves or restores the ring of finished trajectories, the running ones and every length and
@@ -201,17 +214,19 @@ class TrajectoryBuffer {
     size_ = std::min(size_ + 1, capacity_);
   }
 
-  [[nodiscard]] TrajectoryBatch<Scalar> gather(const Storage& s, const std::vector<Index>& slots,
-                                               const std::vector<Index>& lengths) const {
-    const Index B = Index(slots.size()), T = horizon_;
-    TrajectoryBatch<Scalar> out;
+  /// The trajectories at out.slots of `s` into `out` (time-major).
+  void gather(const Storage& s, const std::vector<Index>& lengths,
+              TrajectoryBatch<Scalar>& out) const {
+    const Index B = Index(out.slots.size()), T = horizon_;
     out.prev_obs.resize(state_dim_, T * B);
     out.next_obs.resize(state_dim_, T * B);
     out.actions.resize(action_dim_, T * B);
     out.rewards.resize(1, T * B);
     out.tasks.resize(task_dim_, B);
+    out.lengths.clear();
+    out.task_ids.clear();
     for (Index b = 0; b < B; ++b) {
-      const Index slot = slots[std::size_t(b)];
+      const Index slot = out.slots[std::size_t(b)];
       out.lengths.push_back(lengths[std::size_t(slot)]);
       out.task_ids.push_back(s.ids[std::size_t(slot)]);
       out.tasks.col(b) = s.tasks.col(slot);
@@ -223,7 +238,6 @@ class TrajectoryBuffer {
         out.rewards(0, to) = s.rewards(0, from);
       }
     }
-    return out;
   }
 
   Index capacity_, n_, horizon_, state_dim_, action_dim_, task_dim_;

@@ -103,14 +103,16 @@ class VariBad {
   /// by the current encoder: `per_traj` steps drawn from each of `trajs` trajectories; states
   /// s_{t+1} and beliefs [mean; logvar] of b_{t+1}, one column each.
   void replay_hyper_states(Index trajs, Index per_traj, Rng& rng, Matrix<Scalar>& states,
-                           Matrix<Scalar>& beliefs) const {
-    const TrajectoryBatch<Scalar> batch = buffer_.sample(trajs, rng);
+                           Matrix<Scalar>& beliefs) {
+    Replay& r = replay_;
+    buffer_.sample(trajs, rng, r.batch);
+    const TrajectoryBatch<Scalar>& batch = r.batch;
     const Index B = batch.batch();
-    EncoderCache<Scalar> cache;
-    Belief q;
-    encoder_.encode(batch.actions, batch.next_obs, batch.rewards, B, cache, q);
+    encoder_.encode(batch.actions, batch.next_obs, batch.rewards, B, r.enc, r.q);
+    const Belief& q = r.q;
     const Index L = q.mean.rows();
-    std::vector<Index> steps;  // (t, b) column of s_{t+1}; its belief is b_{t+1}
+    std::vector<Index>& steps = r.steps;  // (t, b) column of s_{t+1}; its belief is b_{t+1}
+    steps.clear();
     for (Index b = 0; b < B; ++b) {
       const Index len = batch.lengths[std::size_t(b)];
       if (len == 0) continue;
@@ -130,10 +132,11 @@ class VariBad {
   ElboLosses elbo(const TrajectoryBatch<Scalar>& batch, bool backward = true,
                   GridMode mode = GridMode::Factorised) {
     batch.validate(config_.state_dim, config_.action_dim);
-    Matrix<Scalar> eps(config_.latent_dim, (batch.steps() + 1) * batch.batch());
+    Matrix<Scalar>& eps = work_.eps;
+    eps.resize(config_.latent_dim, (batch.steps() + 1) * batch.batch());
     for (Index i = 0; i < eps.size(); ++i) eps(i) = static_cast<Scalar>(rng_.normal());
-    return elbo(batch, eps, ElboPlan<Scalar>::build(batch.lengths, batch.steps(), config_, rng_),
-                backward, mode);
+    work_.plan.assign(batch.lengths, batch.steps(), config_, rng_);
+    return elbo(batch, eps, work_.plan, backward, mode);
   }
 
   /// The same with given noise eps (latent_dim x (T+1)B, one column per belief) and plan.
@@ -144,38 +147,37 @@ class VariBad {
     batch.validate(c.state_dim, c.action_dim);
     const Index B = batch.batch(), T = batch.steps(), L = c.latent_dim;
     detail::require_shape("VariBad::elbo: eps", eps, L, (T + 1) * B);
+    Workspace& w = work_;
     // Beliefs b_0..b_T and one reparameterised sample per ELBO term: m_t = mu_t + sigma_t eps_t.
-    EncoderCache<Scalar> enc;
-    Belief q;
-    encoder_.encode(batch.actions, batch.next_obs, batch.rewards, B, enc, q);
-    const Matrix<Scalar> z =
-        (q.mean.array() + (Scalar(0.5) * q.logvar.array()).exp() * eps.array()).matrix();
-    Matrix<Scalar> dz = Matrix<Scalar>::Zero(L, (T + 1) * B);
-    Matrix<Scalar>* dz_ptr = backward ? &dz : nullptr;
+    encoder_.encode(batch.actions, batch.next_obs, batch.rewards, B, w.enc, w.q);
+    const Belief& q = w.q;
+    w.z = (q.mean.array() + (Scalar(0.5) * q.logvar.array()).exp() * eps.array()).matrix();
+    w.dz.setZero(L, (T + 1) * B);
+    Matrix<Scalar>* dz_ptr = backward ? &w.dz : nullptr;
     ElboLosses out;
 
     if (reward_) {
       max_rew_ = std::max(max_rew_, double(batch.rewards.cwiseAbs().maxCoeff()));
-      const Matrix<Scalar> target = reward_targets(batch.rewards);
-      TransitionEmbedding<Scalar> emb;
+      reward_targets(batch.rewards, w.target);
+      TransitionEmbedding<Scalar>& emb = w.reward;
       reward_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
-      Matrix<Scalar> de = Matrix<Scalar>::Zero(emb.e.rows(), emb.e.cols());
-      out.reward = decode(reward_->mlp(), z, emb.e, target, plan.decodes, dz_ptr,
-                          backward ? &de : nullptr, Scalar(c.rew_loss_coeff), mode);
-      if (backward) reward_->backward_embedding(emb, de);
+      emb.de.setZero(emb.e.rows(), emb.e.cols());
+      out.reward = decode(reward_->mlp(), w.z, emb.e, w.target, plan.decodes, dz_ptr,
+                          backward ? &emb.de : nullptr, Scalar(c.rew_loss_coeff), mode);
+      if (backward) reward_->backward_embedding(emb, emb.de);
     }
     if (state_) {
-      TransitionEmbedding<Scalar> emb;
+      TransitionEmbedding<Scalar>& emb = w.state;
       state_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
-      Matrix<Scalar> de = Matrix<Scalar>::Zero(emb.e.rows(), emb.e.cols());
-      out.state = decode(state_->mlp(), z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
-                         backward ? &de : nullptr, Scalar(c.state_loss_coeff), mode);
-      if (backward) state_->backward_embedding(emb, de);
+      emb.de.setZero(emb.e.rows(), emb.e.cols());
+      out.state = decode(state_->mlp(), w.z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
+                         backward ? &emb.de : nullptr, Scalar(c.state_loss_coeff), mode);
+      if (backward) state_->backward_embedding(emb, emb.de);
     }
     if (task_) {
       if (backward) {
         out.task =
-            task_->weighted_loss(z, plan.elbo_col, plan.elbo_traj, plan.task_weight, batch.tasks,
+            task_->weighted_loss(w.z, plan.elbo_col, plan.elbo_traj, plan.task_weight, batch.tasks,
                                  batch.task_ids, dz_ptr, Scalar(c.task_loss_coeff));
       } else {
         Matrix<Scalar> zs(L, Index(plan.elbo_col.size()));
@@ -183,7 +185,7 @@ class VariBad {
         std::vector<Index> ids;
         for (Index j = 0; j < zs.cols(); ++j) {
           const Index b = plan.elbo_traj[std::size_t(j)];
-          zs.col(j) = z.col(plan.elbo_col[std::size_t(j)]);
+          zs.col(j) = w.z.col(plan.elbo_col[std::size_t(j)]);
           if (ts.rows() > 0) ts.col(j) = batch.tasks.col(b);
           ids.push_back(batch.task_ids.empty() ? 0 : batch.task_ids[std::size_t(b)]);
         }
@@ -195,56 +197,61 @@ class VariBad {
 
     // KL(q_t || q_{t-1}) for each selected term, q_{-1} = N(0, I).
     const Index n = Index(plan.elbo_col.size());
-    Matrix<Scalar> mu(L, n), lv(L, n), mu_prev = Matrix<Scalar>::Zero(L, n),
-                                       lv_prev = Matrix<Scalar>::Zero(L, n);
+    w.mu.resize(L, n);
+    w.lv.resize(L, n);
+    w.mu_prev.setZero(L, n);
+    w.lv_prev.setZero(L, n);
     for (Index j = 0; j < n; ++j) {
       const Index col = plan.elbo_col[std::size_t(j)];
-      mu.col(j) = q.mean.col(col);
-      lv.col(j) = q.logvar.col(col);
+      w.mu.col(j) = q.mean.col(col);
+      w.lv.col(j) = q.logvar.col(col);
       if (plan.elbo_t[std::size_t(j)] > 0) {
-        mu_prev.col(j) = q.mean.col(col - B);
-        lv_prev.col(j) = q.logvar.col(col - B);
+        w.mu_prev.col(j) = q.mean.col(col - B);
+        w.lv_prev.col(j) = q.logvar.col(col - B);
       }
     }
-    const Eigen::Map<const RowVector<Scalar>> w(plan.kl_weight.data(), n);
-    const RowVector<Scalar> kl = nn::gaussian_kl<Scalar>(mu, lv, mu_prev, lv_prev);
-    out.kl = (kl.array().template cast<double>() * w.array().template cast<double>()).sum();
+    const Eigen::Map<const RowVector<Scalar>> kl_w(plan.kl_weight.data(), n);
+    nn::gaussian_kl<Scalar>(w.mu, w.lv, w.mu_prev, w.lv_prev, w.kl);
+    out.kl = (w.kl.array().template cast<double>() * kl_w.array().template cast<double>()).sum();
     out.total = c.rew_loss_coeff * out.reward + c.state_loss_coeff * out.state +
                 c.task_loss_coeff * out.task + c.kl_weight * out.kl;
     if (!backward) return out;
 
     // Through the sample: dL/dmu += dL/dm, dL/dlogvar += dL/dm * eps * sigma / 2.
-    Matrix<Scalar> dmu, dlv;
-    nn::gaussian_sample_backward<Scalar>(q.logvar, eps, dz, &dmu, &dlv);
-    Matrix<Scalar> d_mu, d_lv, d_mu_prev, d_lv_prev;
-    const RowVector<Scalar> dkl = w * Scalar(c.kl_weight);
-    nn::gaussian_kl_backward<Scalar>(mu, lv, mu_prev, lv_prev, dkl, &d_mu, &d_lv, &d_mu_prev,
-                                     &d_lv_prev);
+    nn::gaussian_sample_backward<Scalar>(q.logvar, eps, w.dz, &w.dmu, &w.dlv);
+    w.dkl = kl_w * Scalar(c.kl_weight);
+    nn::gaussian_kl_backward<Scalar>(w.mu, w.lv, w.mu_prev, w.lv_prev, w.dkl, &w.d_mu, &w.d_lv,
+                                     &w.d_mu_prev, &w.d_lv_prev);
     for (Index j = 0; j < n; ++j) {
       const Index col = plan.elbo_col[std::size_t(j)];
-      dmu.col(col) += d_mu.col(j);
-      dlv.col(col) += d_lv.col(j);
+      w.dmu.col(col) += w.d_mu.col(j);
+      w.dlv.col(col) += w.d_lv.col(j);
       if (plan.elbo_t[std::size_t(j)] > 0) {
-        dmu.col(col - B) += d_mu_prev.col(j);
-        dlv.col(col - B) += d_lv_prev.col(j);
+        w.dmu.col(col - B) += w.d_mu_prev.col(j);
+        w.dlv.col(col - B) += w.d_lv_prev.col(j);
       }
     }
-    encoder_.backward(dmu, dlv, enc);
+    encoder_.backward(w.dmu, w.dlv, w.enc);
     return out;
   }
 
   /// One Adam step of encoder and decoders on `vae_batch_num_trajs` trajectories drawn from
   /// the buffer; returns the loss terms of that batch.
   ElboLosses update() {
-    const TrajectoryBatch<Scalar> batch = buffer_.sample(config_.vae_batch_num_trajs, rng_);
+    buffer_.sample(config_.vae_batch_num_trajs, rng_, work_.batch);
     arena_->zero_grad();
-    const ElboLosses losses = elbo(batch, true);
+    const ElboLosses losses = elbo(work_.batch, true);
     detail::require(std::isfinite(losses.total), "VariBad::update: the ELBO loss is not finite (",
                     losses.total, "; reward ", losses.reward, ", state ", losses.state, ", task ",
                     losses.task, ", kl ", losses.kl, ")");
     adam_->step(arena_->values(), arena_->grads());
     return losses;
   }
+
+  /// The decoder grid of `update` and `elbo` runs its shards (one trajectory each) on `pool`
+  /// (null: on the calling thread); the result is the same either way. The pool must outlive
+  /// its use here.
+  void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
 
   /// The HyperX error bonus: for each column j, the reconstruction loss of transition j
   /// (s_j, a_j, r_j', s_j') under a sample of the posterior that has just seen it (belief j),
@@ -254,38 +261,49 @@ class VariBad {
       const Belief& posterior, const MatrixRef<Scalar>& prev_obs, const MatrixRef<Scalar>& actions,
       const MatrixRef<Scalar>& rewards, const MatrixRef<Scalar>& next_obs,
       const Matrix<Scalar>& tasks = {}, const std::vector<Index>& task_ids = {}) {
+    RowVector<Scalar> err;
+    reconstruction_error(posterior, prev_obs, actions, rewards, next_obs, err, tasks, task_ids);
+    return err;
+  }
+  /// The same into `err`, reusing the model's storage.
+  void reconstruction_error(const Belief& posterior, const MatrixRef<Scalar>& prev_obs,
+                            const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& rewards,
+                            const MatrixRef<Scalar>& next_obs, RowVector<Scalar>& err,
+                            const Matrix<Scalar>& tasks = {},
+                            const std::vector<Index>& task_ids = {}) {
     const Index n = rewards.cols();
     detail::require_shape("VariBad::reconstruction_error: posterior mean", posterior.mean,
                           config_.latent_dim, n);
-    Matrix<Scalar> eps;
-    const Matrix<Scalar> z =
-        nn::gaussian_sample<Scalar>(posterior.mean, posterior.logvar, rng_, eps);
-    DecodePairs<Scalar> same;
-    for (Index j = 0; j < n; ++j) same.push(j, j, Scalar(1));
-    RowVector<Scalar> err = RowVector<Scalar>::Zero(n);
+    Scoring& w = scoring_;
+    nn::gaussian_sample<Scalar>(posterior.mean, posterior.logvar, rng_, w.eps, w.z);
+    if (w.same.size() != n) {
+      w.same.clear();
+      for (Index j = 0; j < n; ++j) w.same.push(j, j, Scalar(1));
+    }
+    err.setZero(n);
     if (reward_) {
       max_rew_ = std::max(max_rew_, double(rewards.cwiseAbs().maxCoeff()));
-      TransitionEmbedding<Scalar> emb;
-      reward_->embed(prev_obs, actions, next_obs, emb);
-      err += Scalar(config_.rew_loss_coeff) *
-             reward_->mlp().mse_per_pair(z, emb.e, reward_targets(rewards), same);
+      reward_->embed(prev_obs, actions, next_obs, w.emb);
+      reward_targets(rewards, w.target);
+      reward_->mlp().mse_per_pair(w.z, w.emb.e, w.target, w.same, w.part);
+      err += Scalar(config_.rew_loss_coeff) * w.part;
     }
     if (state_) {
-      TransitionEmbedding<Scalar> emb;
-      state_->embed(prev_obs, actions, next_obs, emb);
-      err +=
-          Scalar(config_.state_loss_coeff) * state_->mlp().mse_per_pair(z, emb.e, next_obs, same);
+      state_->embed(prev_obs, actions, next_obs, w.emb);
+      state_->mlp().mse_per_pair(w.z, w.emb.e, next_obs, w.same, w.part);
+      err += Scalar(config_.state_loss_coeff) * w.part;
     }
     if (task_ && (tasks.size() > 0 || !task_ids.empty()))
-      err += Scalar(config_.task_loss_coeff) * task_->loss_per_column(z, tasks, task_ids);
-    return err;
+      err += Scalar(config_.task_loss_coeff) * task_->loss_per_column(w.z, tasks, task_ids);
   }
 
   /// Re-encodes the running trajectories of the buffer with the current encoder: the belief and
   /// hidden state of every environment after the steps of its current meta-episode so far.
-  void encode_running(Belief& belief, Matrix<Scalar>& hidden) const {
-    const TrajectoryBatch<Scalar> run = buffer_.running();
-    encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden);
+  void encode_running(Belief& belief, Matrix<Scalar>& hidden) {
+    TrajectoryBatch<Scalar>& run = replay_.batch;
+    buffer_.running(run);
+    encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden,
+                            replay_.enc);
   }
 
   /// Saves or restores the encoder and decoder parameters, the Adam state, the sampling stream,
@@ -302,15 +320,17 @@ class VariBad {
   }
 
  private:
-  [[nodiscard]] Matrix<Scalar> reward_targets(const MatrixRef<Scalar>& rewards) const {
-    if (!config_.normalise_rew_targets) return rewards;
-    return rewards / Scalar(max_rew_);
+  void reward_targets(const MatrixRef<Scalar>& rewards, Matrix<Scalar>& out) const {
+    if (config_.normalise_rew_targets)
+      out = rewards / Scalar(max_rew_);
+    else
+      out = rewards;
   }
 
   /// The weighted decoder loss over `pairs`; with gradients only when dz is given.
-  static double decode(SplitInputMlp<Scalar>& mlp, const Matrix<Scalar>& z, const Matrix<Scalar>& e,
-                       const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
-                       Matrix<Scalar>* dz, Matrix<Scalar>* de, Scalar scale, GridMode mode) {
+  double decode(SplitInputMlp<Scalar>& mlp, const Matrix<Scalar>& z, const Matrix<Scalar>& e,
+                const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
+                Matrix<Scalar>* dz, Matrix<Scalar>* de, Scalar scale, GridMode mode) {
     if (pairs.size() == 0) return 0;
     if (!dz) {
       const Eigen::Map<const RowVector<Scalar>> w(pairs.weight.data(), pairs.size());
@@ -319,9 +339,37 @@ class VariBad {
           .sum();
     }
     return mode == GridMode::Factorised
-               ? mlp.weighted_mse(z, e, target, pairs, dz, de, scale)
+               ? mlp.weighted_mse(z, e, target, pairs, dz, de, scale, pool_)
                : mlp.weighted_mse_naive(z, e, target, pairs, dz, de, scale);
   }
+
+  /// What one update computes on the way, kept so that a steady-state update allocates
+  /// nothing (the buffers take their size in the first updates and keep it).
+  struct Workspace {
+    TrajectoryBatch<Scalar> batch;
+    Matrix<Scalar> eps;
+    ElboPlan<Scalar> plan;
+    EncoderCache<Scalar> enc;
+    Belief q;
+    Matrix<Scalar> z, dz, target;
+    TransitionEmbedding<Scalar> reward, state;
+    Matrix<Scalar> mu, lv, mu_prev, lv_prev, dmu, dlv, d_mu, d_lv, d_mu_prev, d_lv_prev;
+    RowVector<Scalar> kl, dkl;
+  };
+  /// The same for replaying hyper-states and re-encoding the running trajectories.
+  struct Replay {
+    TrajectoryBatch<Scalar> batch;
+    EncoderCache<Scalar> enc;
+    Belief q;
+    std::vector<Index> steps;
+  };
+  /// The same for the error bonus's reconstruction errors.
+  struct Scoring {
+    Matrix<Scalar> eps, z, target;
+    DecodePairs<Scalar> same;  ///< (j, j) for every transition
+    TransitionEmbedding<Scalar> emb;
+    RowVector<Scalar> part;
+  };
 
   VaeConfig config_;
   std::unique_ptr<nn::ParameterArena<Scalar>> arena_;
@@ -333,6 +381,10 @@ class VariBad {
   std::optional<Optimizer> adam_;
   TrajectoryBuffer<Scalar> buffer_;
   double max_rew_ = 1.0;  ///< largest |reward| seen, for normalise_rew_targets
+  ThreadPool* pool_ = nullptr;
+  Workspace work_;
+  Replay replay_;
+  Scoring scoring_;
 };
 
 }  // namespace hyperx::vae
