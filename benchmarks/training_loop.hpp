@@ -13,7 +13,8 @@ namespace hyperx::bench {
 template <class A>
 void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)()) {
   hyperx::train::AgentConfig config = preset();
-  A agent(config, 73);
+  // state.range(0) threads: the environments and the VAE's decoder grid (AgentOptions).
+  A agent(config, 73, typename A::env_type{}, {.threads = unsigned(state.range(0))});
   // Warm-up: precollect, the bonus fit, and a few real updates so buffers are non-trivial.
   while (agent.frames() < double(config.run.precollect_len) || agent.iteration() < 4)
     (void)agent.iterate();
@@ -45,4 +46,4 @@ void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)
 // One function per (preset, method): the benchmark names are the report's row names.
 #define HYPERX_TRAINING_BENCHMARK(name, agent, preset)                                       \
   void name(benchmark::State& state) { hyperx::bench::training_loop<agent>(state, preset); } \
-  BENCHMARK(name)->Unit(benchmark::kMillisecond)->MinTime(3.0)
+  BENCHMARK(name)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(3.0)

@@ -56,6 +56,9 @@ double naive_decoder_flops(Index in, const std::vector<Index>& hidden, Index out
 void bm_vae_update(benchmark::State& state, vae::GridMode mode) {
   const vae::VaeConfig c = treasure_config();
   vae::VariBad<float> model(c, kEnvs, kH, 1);
+  // The factorised grid's shards (one per trajectory) on state.range(0) threads.
+  hyperx::ThreadPool pool(unsigned(state.range(0)));
+  model.set_thread_pool(&pool);
   hyperx::Rng rng(2);
   const auto batch = full_batch(rng);
   const double pairs = double(kH + 1) * double(kH) * double(kTrajs);
@@ -73,11 +76,33 @@ void bm_vae_update(benchmark::State& state, vae::GridMode mode) {
       benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK_CAPTURE(bm_vae_update, factorised_grid, vae::GridMode::Factorised)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(bm_vae_update, naive_grid, vae::GridMode::Naive)
+    ->ArgName("threads")
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+/// The serial part of the update: the encoder over the batch, forward and backward.
+void bm_vae_encoder(benchmark::State& state) {
+  const vae::VaeConfig c = treasure_config();
+  vae::VariBad<float> model(c, kEnvs, kH, 1);
+  hyperx::Rng rng(2);
+  const auto batch = full_batch(rng);
+  vae::EncoderCache<float> cache;
+  vae::Belief<float> q;
+  const Mat dmean = Mat::Random(c.latent_dim, (kH + 1) * kTrajs), dlogvar = dmean;
+  for (auto _ : state) {
+    model.encoder().encode(batch.actions, batch.next_obs, batch.rewards, kTrajs, cache, q);
+    model.encoder().backward(dmean, dlogvar, cache);
+    benchmark::DoNotOptimize(q.mean.data());
+  }
+}
+BENCHMARK(bm_vae_encoder)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void bm_encoder_step(benchmark::State& state) {
   vae::VariBad<float> model(treasure_config(), kEnvs, kH, 1);

@@ -120,6 +120,12 @@ class DiagGaussian {
   void backward(const MatrixRef<Scalar>& mean, const MatrixRef<Scalar>& actions,
                 const Eigen::Ref<const RowVector<Scalar>>& dlogp, Scalar dentropy,
                 Matrix<Scalar>* dmean, Workspace& w) {
+    backward(mean, actions, dlogp, dentropy, dmean, w, arena_->gradient_target());
+  }
+  /// The same, accumulating the log_std gradient into `grads` (see GradientTarget).
+  void backward(const MatrixRef<Scalar>& mean, const MatrixRef<Scalar>& actions,
+                const Eigen::Ref<const RowVector<Scalar>>& dlogp, Scalar dentropy,
+                Matrix<Scalar>* dmean, Workspace& w, const GradientTarget<Scalar>& grads) {
     check(mean, "backward: mean");
     detail::require_shape("DiagGaussian::backward: actions", actions, mean.rows(), mean.cols());
     detail::require_shape("DiagGaussian::backward: dlogp", dlogp, 1, mean.cols());
@@ -130,8 +136,7 @@ class DiagGaussian {
     w.dls.noalias() = (w.u.array().square() - Scalar(1)).matrix() * dlogp.transpose();
     w.dls.array() += dentropy * Scalar(mean.cols());
     const auto ls = arena_->value(log_std_).col(0).array();
-    arena_->grad(log_std_).col(0).array() +=
-        (ls.exp() >= min_std_).select(w.dls.array(), Scalar(0));
+    grads(log_std_).col(0).array() += (ls.exp() >= min_std_).select(w.dls.array(), Scalar(0));
   }
 
  private:

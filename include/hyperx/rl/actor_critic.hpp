@@ -296,6 +296,14 @@ class ActorCritic {
   void backward(const Matrix<Scalar>& actions, const RowVector<Scalar>& dvalue,
                 const RowVector<Scalar>& dlogp, const RowVector<Scalar>& dentropy,
                 ActorCriticCache<Scalar>& c, PolicyInput<Scalar>* dinput = nullptr) {
+    backward(actions, dvalue, dlogp, dentropy, c, dinput, arena_->gradient_target());
+  }
+  /// The same, accumulating the parameter gradients into `grads` (see nn::GradientTarget):
+  /// shards of a batch evaluated and differentiated in parallel, each into its own buffer.
+  void backward(const Matrix<Scalar>& actions, const RowVector<Scalar>& dvalue,
+                const RowVector<Scalar>& dlogp, const RowVector<Scalar>& dentropy,
+                ActorCriticCache<Scalar>& c, PolicyInput<Scalar>* dinput,
+                const nn::GradientTarget<Scalar>& grads) {
     const Index n = c.features.cols();
     detail::require(dvalue.size() == n && dlogp.size() == n && dentropy.size() == n,
                     "ActorCritic::backward: expected ", n, " gradients per term");
@@ -307,13 +315,14 @@ class ActorCritic {
       nn::Categorical<Scalar>::backward(c.dist, c.indices, dlogp, dentropy, ddist, c.categorical);
     } else {
       // The Gaussian entropy is the same for every sample (it depends on log_std only).
-      gaussian_->backward(c.dist, actions, dlogp, dentropy.sum() / Scalar(n), &ddist, c.gaussian);
+      gaussian_->backward(c.dist, actions, dlogp, dentropy.sum() / Scalar(n), &ddist, c.gaussian,
+                          grads);
       if (config_.squash_mean) nn::activation_backward(nn::Activation::Tanh, c.dist, ddist);
     }
-    head_->backward(c.actor.a.back(), ddist, &dha);
-    value_head_->backward(c.critic.a.back(), dvalue, &dhc);
-    actor_->backward(dha, c.actor, &dfeat_a);
-    critic_->backward(dhc, c.critic, &dfeat_c);
+    head_->backward(c.actor.a.back(), ddist, &dha, grads);
+    value_head_->backward(c.critic.a.back(), dvalue, &dhc, grads);
+    actor_->backward(dha, c.actor, &dfeat_a, grads);
+    critic_->backward(dhc, c.critic, &dfeat_c, grads);
     b.dfeat = dfeat_a + dfeat_c;
     const Matrix<Scalar>& dfeat = b.dfeat;
     Index row = 0;
@@ -325,7 +334,7 @@ class ActorCritic {
       row += rows;
       if (embed_[i]) {
         nn::activation_backward(nn::Activation::Tanh, c.embedded[i], de);
-        embed_[i]->backward(c.normalised[i], de, dinput ? &dn : nullptr);
+        embed_[i]->backward(c.normalised[i], de, dinput ? &dn : nullptr, grads);
       } else {
         dn.swap(de);
       }

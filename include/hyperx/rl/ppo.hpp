@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
+#include "hyperx/core/thread_pool.hpp"
 #include "hyperx/nn/loss.hpp"
 #include "hyperx/optim/adam.hpp"
 #include "hyperx/optim/clip_grad_norm.hpp"
@@ -195,11 +197,31 @@ class Ppo {
           detail::require(inputs.latent.cols() == n, "Ppo::update: the encoder gave ",
                           inputs.latent.cols(), " latent columns for a rollout of ", n);
         }
-        inputs.select(mb, w.in);
-        gather(storage.actions, mb, w.act);
-        ActorCriticCache<Scalar>& cache = w.minibatch_cache;
+        // The minibatch in shards (fixed by its size alone), evaluated in parallel; the loss
+        // over the whole minibatch; the shards' backward passes in parallel, each into its own
+        // gradient buffer; the buffers added in shard order.
+        const Index m = Index(mb.size());
+        const Index S = std::min<Index>(max_shards, std::max<Index>(1, m / min_shard_columns));
+        const Index width = (m + S - 1) / S;
+        if (Index(w.shards.size()) < S) w.shards.resize(std::size_t(S));
+        const auto columns = [&](Index sh) {
+          return std::make_pair(sh * width, std::min(m, (sh + 1) * width));
+        };
+        w.eval.values.resize(m);
+        w.eval.log_probs.resize(m);
+        w.eval.entropy.resize(m);
+        parallel(S, [&](Index sh) {
+          Shard& d = w.shards[std::size_t(sh)];
+          const auto [b, e] = columns(sh);
+          d.cols.assign(mb.begin() + b, mb.begin() + e);
+          inputs.select(d.cols, d.in);
+          gather(storage.actions, d.cols, d.act);
+          policy_.evaluate(d.in, d.act, d.cache, d.eval);
+          w.eval.values.segment(b, e - b) = d.eval.values;
+          w.eval.log_probs.segment(b, e - b) = d.eval.log_probs;
+          w.eval.entropy.segment(b, e - b) = d.eval.entropy;
+        });
         const auto& ev = w.eval;
-        policy_.evaluate(w.in, w.act, cache, w.eval);
         gather(storage.values, mb, w.old_values);
         gather(old_log_probs, mb, w.old_lp);
         gather(storage.returns, mb, w.returns);
@@ -207,10 +229,26 @@ class Ppo {
         PpoLoss<Scalar>& loss = w.loss;
         loss.compute(ev.values, ev.log_probs, ev.entropy, w.old_values, w.old_lp, w.returns,
                      w.advantages, config_);
+        parallel(S, [&](Index sh) {
+          Shard& d = w.shards[std::size_t(sh)];
+          const auto [b, e] = columns(sh);
+          d.dvalue = loss.dvalue.segment(b, e - b);
+          d.dlogp = loss.dlogp.segment(b, e - b);
+          d.dentropy = loss.dentropy.segment(b, e - b);
+          d.grads.setZero(arena.size());
+          policy_.backward(d.act, d.dvalue, d.dlogp, d.dentropy, d.cache,
+                           trains_encoder ? &d.dinput : nullptr, {d.grads.data(), 0});
+        });
         arena.zero_grad();
-        policy_.backward(w.act, loss.dvalue, loss.dlogp, loss.dentropy, cache,
-                         trains_encoder ? &w.dinput : nullptr);
-        if constexpr (trains_encoder) encoder->backward_rollout(mb, w.dinput.latent);
+        for (Index sh = 0; sh < S; ++sh) arena.grads() += w.shards[std::size_t(sh)].grads;
+        if constexpr (trains_encoder) {
+          w.dinput.latent.resize(w.shards[0].dinput.latent.rows(), m);
+          for (Index sh = 0; sh < S; ++sh) {
+            const auto [b, e] = columns(sh);
+            w.dinput.latent.middleCols(b, e - b) = w.shards[std::size_t(sh)].dinput.latent;
+          }
+          encoder->backward_rollout(mb, w.dinput.latent);
+        }
         stats.grad_norm +=
             double(optim::clip_grad_norm(arena.grads(), config_.max_grad_norm)) / double(steps);
         adam_.step(arena.values(), arena.grads());
@@ -226,6 +264,14 @@ class Ppo {
     if (config_.anneal_lr) adam_.set_learning_rate(schedule_(updates_));
     return stats;
   }
+
+  /// The minibatch shards run on `pool` (null: on the calling thread); the result is the same
+  /// either way. The pool must outlive its use here.
+  void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
+
+  /// A minibatch is cut into at most max_shards shards of at least min_shard_columns columns
+  /// (fewer for a smaller minibatch): fixed by its size, never by the number of threads.
+  static constexpr Index max_shards = 8, min_shard_columns = 32;
 
   /// Saves or restores the optimiser (with its annealed learning rate) and the update count;
   /// the policy is saved on its own (see core/archive.hpp).
@@ -249,12 +295,31 @@ class Ppo {
     for (std::size_t j = 0; j < cols.size(); ++j) out.col(Index(j)) = m.col(cols[j]);
   }
 
+  template <class F>
+  void parallel(Index n, F&& f) {
+    if (pool_)
+      pool_->parallel_for(n, f);
+    else
+      for (Index i = 0; i < n; ++i) f(i);
+  }
+
+  /// One shard of a minibatch: its columns, inputs, forward pass and gradients.
+  struct Shard {
+    std::vector<Index> cols;
+    PolicyInput<Scalar> in, dinput;
+    Matrix<Scalar> act;
+    ActorCriticCache<Scalar> cache;
+    typename ActorCritic<Scalar>::Evaluation eval;
+    RowVector<Scalar> dvalue, dlogp, dentropy;
+    Vector<Scalar> grads;  ///< laid out like the policy's arena
+  };
+
   /// What an update computes on the way, kept so that the next update reuses its storage.
   struct Workspace {
-    PolicyInput<Scalar> inputs, in, dinput;
+    std::vector<Shard> shards;
+    PolicyInput<Scalar> inputs, dinput;
     RowVector<Scalar> adv, old_log_probs, old_values, old_lp, returns, advantages;
-    Matrix<Scalar> act;
-    ActorCriticCache<Scalar> rollout_cache, minibatch_cache;
+    ActorCriticCache<Scalar> rollout_cache;
     typename ActorCritic<Scalar>::Evaluation eval;
     std::vector<Index> order;
     std::vector<std::vector<Index>> minibatches;
@@ -266,6 +331,7 @@ class Ppo {
   Optimizer adam_;
   optim::LinearSchedule schedule_;
   long long updates_ = 0;
+  ThreadPool* pool_ = nullptr;
   Workspace w_;
 };
 

@@ -47,8 +47,9 @@ double last_rnd_loss(B& b) {
 
 /// Options of an agent that do not change its results.
 struct AgentOptions {
-  /// Threads of one iteration: the environments' steps and the decoder grid of the VAE update
-  /// (fixed shards added in a fixed order: the results do not depend on the number).
+  /// Threads of one iteration: the environments' steps, PPO's minibatch shards and the decoder
+  /// grid of the VAE update (fixed shards added in a fixed order: the results do not depend on
+  /// the number).
   unsigned threads = 1;
 };
 
@@ -105,6 +106,8 @@ class Agent {
                Rng(seed).stream(2)()),
         act_rng_(Rng(seed).stream(4)),
         update_rng_(Rng(seed).stream(5)) {
+    // One pool for the iteration's parallel work: environments, PPO shards, the decoder grid.
+    ppo_.set_thread_pool(&venv_.pool());
     if constexpr (requires(ThreadPool* p) { vae_.set_thread_pool(p); })
       vae_.set_thread_pool(&venv_.pool());
     obs_ = venv_.reset();

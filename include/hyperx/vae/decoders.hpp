@@ -24,7 +24,7 @@ struct TransitionEmbedding {
   std::vector<Matrix<Scalar>> parts;           ///< each part's embedding, in input order
   Matrix<Scalar> e;                            ///< concatenated decoder input (without the latent)
   Matrix<Scalar> de;                           ///< dL/de, for backward_embedding
-  Matrix<Scalar> d_part;                       ///< scratch of backward_embedding
+  std::vector<Matrix<Scalar>> d_parts;         ///< scratch of backward_embedding, one per part
 };
 
 /// The parts of a transition (s_t, a_t, s_{t+1}) a decoder can take as input.
@@ -79,7 +79,8 @@ class TransitionDecoder {
     Index r = 0;
     for (std::size_t p = 0; p < inputs_.size(); ++p) {
       const Index rows = t.parts[p].rows();
-      Matrix<Scalar>& d = t.d_part;
+      t.d_parts.resize(inputs_.size());
+      Matrix<Scalar>& d = t.d_parts[p];
       d = de.middleRows(r, rows);
       r += rows;
       extractor(inputs_[p]).backward(input(t, inputs_[p]), t.parts[p], d);

@@ -116,20 +116,25 @@ class SplitInputMlp {
       out.grads.setZero(g_size);
       const nn::GradientTarget<Scalar> grads{out.grads.data(), g_begin};
       const auto [begin, end] = pairs.shard(s);
+      // Chunks of equal width (the last one padded with columns of zero gradient), so that
+      // the matrices keep their size from chunk to chunk and shard to shard.
+      const Index chunks = (end - begin + chunk - 1) / chunk;
+      const Index width = chunks > 0 ? (end - begin + chunks - 1) / chunks : 0;
       w.cache.a.resize(1);
-      for (Index g0 = begin; g0 < end; g0 += chunk) {
-        const Index n = std::min(chunk, end - g0);
+      for (Index g0 = begin; g0 < end; g0 += width) {
+        const Index n = std::min(width, end - g0);
         Matrix<Scalar>& p = w.cache.a[0];
-        gather_first_layer(pairs, g0, n, p);
+        gather_first_layer(pairs, g0, n, p, width);
         if (rest_) nn::activate(nn::Activation::ReLU, p);
         const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
-        w.dy.resize(out_dim_, n);
+        w.dy.resize(out_dim_, width);
         for (Index j = 0; j < n; ++j) {
           const Scalar wj = pairs.weight[std::size_t(g0 + j)] / Scalar(out_dim_);
           w.dy.col(j) = y.col(j) - target.col(pairs.e[g0 + j]);
           out.loss += double(wj * w.dy.col(j).squaredNorm());
           w.dy.col(j) *= Scalar(2) * wj * scale;
         }
+        w.dy.rightCols(width - n).setZero();
         if (rest_) {
           rest_->backward(w.dy, w.cache, &w.dh, grads);
           nn::activation_backward(nn::Activation::ReLU, w.cache.a[0], w.dh);
@@ -210,7 +215,7 @@ class SplitInputMlp {
     Scratch& w = scratch_[0];
     w.cache.a.resize(1);
     Matrix<Scalar>& p = w.cache.a[0];
-    gather_first_layer(pairs, 0, pairs.size(), p);
+    gather_first_layer(pairs, 0, pairs.size(), p, pairs.size());
     if (rest_) nn::activate(nn::Activation::ReLU, p);
     const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
     out.resize(pairs.size());
@@ -268,11 +273,15 @@ class SplitInputMlp {
     nn::gemm(C_, W.rightCols(embed_dim_), E);
     C_.colwise() += first_->bias().col(0);
   }
-  /// p(:, j) = A(:, z_{g0+j}) + C(:, e_{g0+j}) for j < n: the first pre-activation of the pairs.
-  void gather_first_layer(const DecodePairs<Scalar>& pairs, Index g0, Index n,
-                          Matrix<Scalar>& p) const {
-    p.resize(A_.rows(), n);
-    for (Index j = 0; j < n; ++j) p.col(j) = A_.col(pairs.z[g0 + j]) + C_.col(pairs.e[g0 + j]);
+  /// p(:, j) = A(:, z_{g0+j}) + C(:, e_{g0+j}) for j < n: the first pre-activation of the pairs;
+  /// columns n..width-1 repeat pair g0 (padding: their gradient is set to zero).
+  void gather_first_layer(const DecodePairs<Scalar>& pairs, Index g0, Index n, Matrix<Scalar>& p,
+                          Index width) const {
+    p.resize(A_.rows(), width);
+    for (Index j = 0; j < width; ++j) {
+      const Index g = j < n ? g0 + j : g0;
+      p.col(j) = A_.col(pairs.z[g]) + C_.col(pairs.e[g]);
+    }
   }
 
   /// What one thread needs for one chunk of pairs (never part of a result).

@@ -300,10 +300,10 @@ class VariBad {
   /// Re-encodes the running trajectories of the buffer with the current encoder: the belief and
   /// hidden state of every environment after the steps of its current meta-episode so far.
   void encode_running(Belief& belief, Matrix<Scalar>& hidden) {
-    TrajectoryBatch<Scalar>& run = replay_.batch;
+    TrajectoryBatch<Scalar>& run = running_.batch;
     buffer_.running(run);
     encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden,
-                            replay_.enc);
+                            running_.enc);
   }
 
   /// Saves or restores the encoder and decoder parameters, the Adam state, the sampling stream,
@@ -356,7 +356,7 @@ class VariBad {
     Matrix<Scalar> mu, lv, mu_prev, lv_prev, dmu, dlv, d_mu, d_lv, d_mu_prev, d_lv_prev;
     RowVector<Scalar> kl, dkl;
   };
-  /// The same for replaying hyper-states and re-encoding the running trajectories.
+  /// The same for replaying hyper-states, and for re-encoding the running trajectories.
   struct Replay {
     TrajectoryBatch<Scalar> batch;
     EncoderCache<Scalar> enc;
@@ -383,7 +383,7 @@ class VariBad {
   double max_rew_ = 1.0;  ///< largest |reward| seen, for normalise_rew_targets
   ThreadPool* pool_ = nullptr;
   Workspace work_;
-  Replay replay_;
+  Replay replay_, running_;
   Scoring scoring_;
 };
 
