@@ -22,7 +22,7 @@ void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)
   double frames = 0, iterations = 0, allocations = 0;
   for (auto _ : state) {
     const hyperx::test::AllocationCounter counter;
-    const hyperx::train::IterationStats st = agent.iterate();
+    const hyperx::train::IterationStats& st = agent.iterate();
     allocations += double(counter.count());
     benchmark::DoNotOptimize(st.ppo.loss);
     times += st.times;

@@ -64,7 +64,9 @@ target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 
 # agent: configuration by name, compositions, determinism, checkpoints and resume, metrics;
 # the baselines (RL2, Humplik et al.) and their gradients.
-hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp)
+# ... and that one iteration allocates nothing once warmed up (every preset and method).
+hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp
+  agent/test_no_allocation.cpp support/alloc_counter.cpp)
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)

@@ -8,6 +8,7 @@
 #include <hyperx/agent.hpp>
 #include <hyperx/env/mujoco.hpp>
 
+#include "support/agent_allocations.hpp"
 #include "support/agent_state.hpp"
 
 namespace hyperx {
@@ -116,6 +117,50 @@ TEST(BeliefOracle, PresetsFollowTheAuthorsConfigsAndNeedAnExactBelief) {
   const train::AgentConfig ant = presets::sparse_ant_goal();
   EXPECT_EQ(ant.run.max_rollouts_per_task, 6);
   EXPECT_EQ(ant.bonus.state_expl_idx, (std::vector<Index>{0, 1}));
+}
+
+// After warm-up, one iteration allocates nothing on the MuJoCo tasks either: every method, one
+// and two threads (4 environments, 2 for Sparse AntGoal, whose 200-step rollouts let its
+// 1,200-step meta-episodes fill the buffers within the warm-up).
+TEST(BeliefOracleAgent, NoMethodAllocatesInTheSteadyState) {
+  if (!test::AllocationCounter::supported()) GTEST_SKIP() << "counted on glibc only";
+  using Cheetah = env::SparseHalfCheetahDir;
+  using Ant = env::SparseAntGoal;
+  const auto sized = [](const std::string& env, const std::string& method, Index steps) {
+    train::AgentConfig c = presets::by_name(env, method);
+    c.run.num_processes = env == "sparse_ant_goal" ? 2 : 4;
+    c.run.policy_num_steps = steps;
+    return c;
+  };
+  const std::vector<std::size_t> none(2, 0);
+  for (unsigned n : {1u, 2u}) {
+    SCOPED_TRACE(testing::Message() << n << " threads");
+    using test::steady_state_allocations;
+    EXPECT_EQ(steady_state_allocations<HyperXAgent<Cheetah>>(
+                  sized("sparse_cheetah_dir", "hyperx", 200), n, 3, 2),
+              none)
+        << "cheetah hyperx";
+    EXPECT_EQ(steady_state_allocations<VariBadAgent<Cheetah>>(
+                  sized("sparse_cheetah_dir", "varibad", 200), n, 3, 2),
+              none)
+        << "cheetah varibad";
+    EXPECT_EQ(
+        steady_state_allocations<Oracle>(sized("sparse_cheetah_dir", "belief_oracle", 200), n, 3, 2),
+        none)
+        << "cheetah belief_oracle";
+    EXPECT_EQ(steady_state_allocations<OracleNoBonus>(
+                  sized("sparse_cheetah_dir", "belief_oracle_no_bonus", 200), n, 3, 2),
+              none)
+        << "cheetah belief_oracle_no_bonus";
+    EXPECT_EQ(steady_state_allocations<HyperXAgent<Ant>>(sized("sparse_ant_goal", "hyperx", 200),
+                                                         n, 7, 2),
+              none)
+        << "ant hyperx";
+    EXPECT_EQ(steady_state_allocations<VariBadAgent<Ant>>(sized("sparse_ant_goal", "varibad", 200),
+                                                          n, 7, 2),
+              none)
+        << "ant varibad";
+  }
 }
 
 }  // namespace

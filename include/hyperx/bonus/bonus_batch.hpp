@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -26,9 +27,14 @@ struct BonusBatch {
   [[nodiscard]] Index size() const { return next_states.cols(); }
   /// The belief as one vector per column: [mean; logvar].
   [[nodiscard]] Matrix<Scalar> belief_vectors() const {
-    Matrix<Scalar> b(beliefs.mean.rows() + beliefs.logvar.rows(), beliefs.mean.cols());
-    b << beliefs.mean, beliefs.logvar;
+    Matrix<Scalar> b;
+    belief_vectors(b);
     return b;
+  }
+  /// The same into `b`, reusing its storage.
+  void belief_vectors(Matrix<Scalar>& b) const {
+    b.resize(beliefs.mean.rows() + beliefs.logvar.rows(), beliefs.mean.cols());
+    b << beliefs.mean, beliefs.logvar;
   }
 };
 
@@ -37,6 +43,27 @@ template <class Scalar>
 struct BonusValue {
   RowVector<Scalar> total;
   std::vector<std::pair<std::string, RowVector<Scalar>>> parts;
+
+  // -- filling a value in place (bonus::reward_into), reusing the storage of the last one ----
+  std::size_t used = 0;                   ///< parts written so far
+  std::vector<RowVector<Scalar>> sums{};  ///< running totals of nested bonus::Sum's
+  std::size_t depth = 0;                  ///< sums in use
+
+  /// Starts writing a new value: no part written yet.
+  void restart() {
+    used = 0;
+    depth = 0;
+  }
+  /// Writes the next part.
+  template <class X>
+  void push_part(std::string_view name, const X& x) {
+    if (used == parts.size()) parts.emplace_back();
+    auto& p = parts[used++];
+    if (p.first != name) p.first.assign(name);
+    p.second = x;
+  }
+  /// Drops parts left over from a value with more of them.
+  void finish() { parts.resize(used); }
 };
 
 }  // namespace hyperx::bonus

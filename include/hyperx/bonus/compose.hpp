@@ -63,14 +63,50 @@ inline std::vector<std::string> append(std::vector<std::string> v, std::string n
 
 }  // namespace compose_detail
 
+/// Writes b's bonus of `batch` into `out`: out.total, and b's parts from out.used on. Uses b's
+/// in-place `reward(batch, model, rng, out)` where it has one (every bonus of the library: no
+/// allocation once `out` has its size), else its value form.
+template <class B, class Scalar, class Model>
+void reward_into(B& b, const BonusBatch<Scalar>& batch, Model* model, Rng& rng,
+                 BonusValue<Scalar>& out) {
+  if constexpr (requires { b.reward(batch, model, rng, out); }) {
+    b.reward(batch, model, rng, out);
+  } else {
+    const BonusValue<Scalar> v = b.reward(batch, model, rng);
+    out.total = v.total;
+    for (const auto& [name, x] : v.parts) out.push_part(name, x);
+  }
+}
+
+/// The whole bonus of `batch` into `out`, reusing its storage from the last call.
+template <class B, class Scalar, class Model>
+void bonus_of(B& b, const BonusBatch<Scalar>& batch, Model* model, Rng& rng,
+              BonusValue<Scalar>& out) {
+  out.restart();
+  reward_into(b, batch, model, rng, out);
+  out.finish();
+}
+
+/// The value form of a bonus with an in-place form (what BonusModel asks for).
+template <class B, class Scalar, class Model>
+BonusValue<Scalar> value_of(B& b, const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
+  BonusValue<Scalar> v;
+  bonus_of(b, batch, model, rng, v);
+  return v;
+}
+
 /// No bonus (VariBAD).
 template <class Scalar>
 class None {
  public:
   None(const BonusConfig&, const BonusDims&, std::uint64_t) {}
   template <class Model>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model*, Rng&) {
-    return {RowVector<Scalar>::Zero(batch.size()), {}};
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
+    return value_of(*this, batch, model, rng);
+  }
+  template <class Model>
+  void reward(const BonusBatch<Scalar>& batch, Model*, Rng&, BonusValue<Scalar>& out) {
+    out.total.setZero(batch.size());
   }
   template <class Model>
   void update(double, Model*, Rng&) {}
@@ -93,7 +129,8 @@ class Normalised {
         gamma_(c.gamma),
         clip_(c.intrinsic_rew_clip_rewards),
         ret_(Vector<double>::Zero(d.num_envs)),
-        rms_(1) {
+        rms_(1),
+        label_(compose_detail::normalised_label<Inner>()) {
     detail::require(d.num_envs > 0, "Normalised: num_envs must be positive, got ", d.num_envs);
   }
 
@@ -105,25 +142,27 @@ class Normalised {
 
   template <class Scalar, class Model>
   BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
-    BonusValue<Scalar> v = inner_.reward(batch, model, rng);
+    return value_of(*this, batch, model, rng);
+  }
+  template <class Scalar, class Model>
+  void reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng, BonusValue<Scalar>& out) {
+    reward_into(inner_, batch, model, rng, out);
+    RowVector<Scalar>& b = out.total;
     const Index N = ret_.size();
     detail::require(batch.size() % N == 0 && batch.done.size() == batch.size(),
                     "Normalised: the batch has ", batch.size(), " steps and ", batch.done.size(),
                     " done flags; expected a multiple of ", N);
     // R_i <- gamma R_i + b_i step by step, merging each step's N returns into the statistics.
     for (Index t = 0; t < batch.size() / N; ++t) {
-      for (Index i = 0; i < N; ++i) ret_(i) = gamma_ * ret_(i) + double(v.total(t * N + i));
+      for (Index i = 0; i < N; ++i) ret_(i) = gamma_ * ret_(i) + double(b(t * N + i));
       rms_.update(ret_.transpose(), RunningMeanStd::BatchVariance::Sample);
       for (Index i = 0; i < N; ++i)
         if (batch.done(t * N + i) != 0) ret_(i) = 0;
     }
-    const Scalar scale = Scalar(1.0 / std::sqrt(rms_.var()(0) + 1e-8));
-    RowVector<Scalar> out = v.total * scale;
-    if (clip_) out = out.cwiseMax(Scalar(-*clip_)).cwiseMin(Scalar(*clip_));
-    out *= Scalar(weight_);
-    v.parts.emplace_back(compose_detail::normalised_label<Inner>(), out);
-    v.total = out;
-    return v;
+    b *= Scalar(1.0 / std::sqrt(rms_.var()(0) + 1e-8));
+    if (clip_) b = b.cwiseMax(Scalar(-*clip_)).cwiseMin(Scalar(*clip_));
+    b *= Scalar(weight_);
+    out.push_part(label_, b);
   }
 
   template <class Model>
@@ -146,6 +185,7 @@ class Normalised {
   std::optional<double> clip_;
   Vector<double> ret_;
   RunningMeanStd rms_;
+  std::string label_;
 };
 
 /// The sum of several bonuses; each reports its parts.
@@ -173,19 +213,26 @@ class Sum {
 
   template <class Scalar, class Model>
   BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
-    BonusValue<Scalar> out{RowVector<Scalar>::Zero(batch.size()), {}};
+    return value_of(*this, batch, model, rng);
+  }
+  template <class Scalar, class Model>
+  void reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng, BonusValue<Scalar>& out) {
+    // The running total lives in out.sums[d] (by index: a nested Sum may grow the vector).
+    const std::size_t d = out.depth++;
+    if (out.sums.size() <= d) out.sums.resize(d + 1);
+    out.sums[d].setZero(batch.size());
     std::apply(
         [&](auto&... b) {
           (
               [&] {
-                BonusValue<Scalar> v = b.reward(batch, model, rng);
-                out.total += v.total;
-                for (auto& p : v.parts) out.parts.push_back(std::move(p));
+                reward_into(b, batch, model, rng, out);
+                out.sums[d] += out.total;
               }(),
               ...);
         },
         parts_);
-    return out;
+    out.total = out.sums[d];
+    --out.depth;
   }
 
   template <class Model>
@@ -230,10 +277,13 @@ class Annealed {
 
   template <class Scalar, class Model>
   BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
-    BonusValue<Scalar> v = inner_.reward(batch, model, rng);
-    v.total *= Scalar(weight_);
-    v.parts.emplace_back(label, v.total);
-    return v;
+    return value_of(*this, batch, model, rng);
+  }
+  template <class Scalar, class Model>
+  void reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng, BonusValue<Scalar>& out) {
+    reward_into(inner_, batch, model, rng, out);
+    out.total *= Scalar(weight_);
+    out.push_part(label, out.total);
   }
 
   template <class Model>

@@ -7,6 +7,7 @@
 
 #include "hyperx/bonus/belief_model.hpp"
 #include "hyperx/bonus/bonus_batch.hpp"
+#include "hyperx/bonus/compose.hpp"
 #include "hyperx/bonus/hyper_state_buffer.hpp"
 #include "hyperx/bonus/rnd.hpp"
 
@@ -51,23 +52,27 @@ class Novelty {
   /// The raw bonus of every hyper-state of the batch; updates the input normalisation first
   /// (the reference does so with every rollout).
   template <class Model>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng&) {
-    const Matrix<Scalar> beliefs = batch.belief_vectors();
-    const Matrix<Scalar> states = select(batch.next_states);
-    const InputParts<Scalar> x = parts(states, beliefs);
-    rnd_.update_normalisation(x);
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
+    return value_of(*this, batch, model, rng);
+  }
+  template <class Model>
+  void reward(const BonusBatch<Scalar>& batch, Model* model, Rng&, BonusValue<Scalar>& out) {
+    batch.belief_vectors(beliefs_);
+    select(batch.next_states, states_);
+    parts(states_, beliefs_, x_);
+    rnd_.update_normalisation(x_);
     // Without a replaying model the predictor trains on the hyper-states seen; with one it
     // trains on the model's buffer (re-encoded), so keeping them would only cost memory.
     if (!replays(model)) {
-      if (belief_dim_ > 0)
-        seen_.add(states, beliefs);
-      else
-        seen_.add(states, Matrix<Scalar>::Zero(1, batch.size()));
+      if (belief_dim_ > 0) {
+        seen_.add(states_, beliefs_);
+      } else {
+        no_belief_.setZero(1, batch.size());
+        seen_.add(states_, no_belief_);
+      }
     }
-    BonusValue<Scalar> v;
-    v.total = rnd_.bonus(x);
-    v.parts.emplace_back(raw_label(), v.total);
-    return v;
+    rnd_.bonus(x_, out.total);
+    out.push_part(raw_label(), out.total);
   }
 
   /// One predictor step every rpf_update_frequency calls (the class comment says on what); a
@@ -78,19 +83,20 @@ class Novelty {
       ++calls_;
       return;
     }
-    Matrix<Scalar> s, bel;
+    Training& w = training_;
     if (replays(model)) {
       if constexpr (ReplaysHyperStates<Model, Scalar>) {
         const Index per_traj = std::max<Index>(1, Index(std::sqrt(double(config_.rpf_batch_size))));
         const Index trajs = std::max<Index>(1, config_.rpf_batch_size / per_traj);
-        model->replay_hyper_states(trajs, per_traj, rng, s, bel);
-        s = select(s);
+        model->replay_hyper_states(trajs, per_traj, rng, w.replayed, w.beliefs);
+        select(w.replayed, w.states);
       }
     } else {
       detail::require(seen_.size() > 0, "Novelty(", name, ")::update: no hyper-states seen yet");
-      seen_.sample(config_.rpf_batch_size, rng, s, bel);
+      seen_.sample(config_.rpf_batch_size, rng, w.states, w.beliefs);
     }
-    last_loss_ = rnd_.update(parts(s, bel));
+    parts(w.states, w.beliefs, w.x);
+    last_loss_ = rnd_.update(w.x);
     ++calls_;
   }
 
@@ -108,7 +114,10 @@ class Novelty {
   }
 
  private:
-  static std::string raw_label() { return std::string(name) + "_raw"; }
+  static const std::string& raw_label() {
+    static const std::string label = std::string(name) + "_raw";
+    return label;
+  }
   /// Whether the predictor trains on hyper-states replayed by `model`.
   template <class Model>
   static bool replays(const Model* model) {
@@ -136,18 +145,17 @@ class Novelty {
     if (What == NoveltyOf::State) return {s};
     return {d.belief_dim};
   }
-  /// The state entries the bonus sees (state_expl_idx; all by default).
-  [[nodiscard]] Matrix<Scalar> select(const Matrix<Scalar>& states) const {
-    Matrix<Scalar> s(Index(state_idx_.size()), states.cols());
+  /// The state entries the bonus sees (state_expl_idx; all by default), into s.
+  void select(const Matrix<Scalar>& states, Matrix<Scalar>& s) const {
+    s.resize(Index(state_idx_.size()), states.cols());
     for (std::size_t r = 0; r < state_idx_.size(); ++r) s.row(Index(r)) = states.row(state_idx_[r]);
-    return s;
   }
-  /// The RND's input parts from selected states and beliefs.
-  [[nodiscard]] InputParts<Scalar> parts(const Matrix<Scalar>& states,
-                                         const Matrix<Scalar>& beliefs) const {
-    if (What == NoveltyOf::HyperState) return {states, beliefs};
-    if (What == NoveltyOf::State) return {states};
-    return {beliefs};
+  /// The RND's input parts from selected states and beliefs, into x.
+  void parts(const Matrix<Scalar>& states, const Matrix<Scalar>& beliefs,
+             InputParts<Scalar>& x) const {
+    x.resize(What == NoveltyOf::HyperState ? 2 : 1);
+    if (What != NoveltyOf::Belief) x[0] = states;
+    if (What != NoveltyOf::State) x.back() = beliefs;
   }
 
   BonusConfig config_;
@@ -157,6 +165,14 @@ class Novelty {
   Index belief_dim_ = 0;
   long long calls_ = 0;
   Scalar last_loss_ = 0;
+  // Kept between calls, so that the steady state allocates nothing: the rollout's hyper-states
+  // for the bonus, and the predictor's training batch (another size).
+  Matrix<Scalar> beliefs_, states_, no_belief_;
+  InputParts<Scalar> x_;
+  struct Training {
+    Matrix<Scalar> replayed, states, beliefs;
+    InputParts<Scalar> x;
+  } training_;
 };
 
 template <class Scalar>
@@ -180,17 +196,26 @@ class VaeError {
   static std::vector<std::string> part_names() { return {raw_label()}; }
 
   template <class Model>
-  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng&) {
+  BonusValue<Scalar> reward(const BonusBatch<Scalar>& batch, Model* model, Rng& rng) {
     static_assert(ScoresTransitions<Model, Scalar>,
                   "bonus::VaeError: the belief model must score transitions "
                   "(RowVector<Scalar> reconstruction_error(belief, prev_states, actions, "
                   "rewards, next_states); see bonus/belief_model.hpp)");
+    return value_of(*this, batch, model, rng);
+  }
+  template <class Model>
+  void reward(const BonusBatch<Scalar>& batch, Model* model, Rng&, BonusValue<Scalar>& out) {
     detail::require(model != nullptr, "VaeError::reward: needs the belief model");
-    BonusValue<Scalar> v;
-    v.total = model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions,
-                                          batch.rewards, batch.next_states);
-    v.parts.emplace_back(raw_label(), v.total);
-    return v;
+    if constexpr (requires {
+                    model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions,
+                                                batch.rewards, batch.next_states, out.total);
+                  })
+      model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions, batch.rewards,
+                                  batch.next_states, out.total);
+    else
+      out.total = model->reconstruction_error(batch.beliefs, batch.prev_states, batch.actions,
+                                              batch.rewards, batch.next_states);
+    out.push_part(raw_label(), out.total);
   }
   template <class Model>
   void update(double, Model*, Rng&) {}  // trained with the belief model itself
@@ -199,7 +224,10 @@ class VaeError {
   void serialize(Archive&) {}
 
  private:
-  static std::string raw_label() { return std::string(name) + "_raw"; }
+  static const std::string& raw_label() {
+    static const std::string label = std::string(name) + "_raw";
+    return label;
+  }
 };
 
 }  // namespace hyperx::bonus

@@ -89,48 +89,58 @@ class RndEnsemble {
   }
 
   /// e_j for every pair j (rows) and input (columns): mean over outputs of (f_j - g_j)^2.
-  [[nodiscard]] Matrix<Scalar> errors(const InputParts<Scalar>& raw) const {
-    const InputParts<Scalar> x = normalised(raw);
-    const Matrix<Scalar> cat = concat(x);
-    Matrix<Scalar> e(ensemble_size(), cat.cols());
-    for (Index j = 0; j < ensemble_size(); ++j)
-      e.row(j) = (prior(j, x) - predictors_[std::size_t(j)].forward(cat))
-                     .array()
-                     .square()
-                     .colwise()
-                     .mean()
-                     .matrix();
+  [[nodiscard]] Matrix<Scalar> errors(const InputParts<Scalar>& raw) {
+    Matrix<Scalar> e;
+    errors(raw, e);
     return e;
+  }
+  /// The same into `e`, reusing the ensemble's storage.
+  void errors(const InputParts<Scalar>& raw, Matrix<Scalar>& e) {
+    Workspace& w = scoring_;
+    prepare(raw, w);
+    e.resize(ensemble_size(), w.predictor.a[0].cols());
+    for (Index j = 0; j < ensemble_size(); ++j) {
+      const Matrix<Scalar>& f = prior(j, w);
+      const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward_cached(w.predictor);
+      e.row(j) = (f - g).array().square().colwise().mean().matrix();
+    }
   }
 
   /// The bonus of eq. (8) per input.
-  [[nodiscard]] RowVector<Scalar> bonus(const InputParts<Scalar>& x) const {
-    const Matrix<Scalar> e = errors(x);
-    const RowVector<Scalar> mean = e.colwise().mean();
-    RowVector<Scalar> out = mean;
-    if (ensemble_size() > 1 && config_.rpf_beta > 0) {
-      const RowVector<Scalar> var =
-          ((e.rowwise() - mean).array().square().colwise().sum() / Scalar(ensemble_size() - 1))
-              .matrix();
-      out += Scalar(config_.rpf_beta) * var;
-    }
-    return (out.array() - Scalar(config_.rpf_aleatoric_noise)).max(Scalar(0)).matrix();
+  [[nodiscard]] RowVector<Scalar> bonus(const InputParts<Scalar>& x) {
+    RowVector<Scalar> out;
+    bonus(x, out);
+    return out;
+  }
+  /// The same into `out`.
+  void bonus(const InputParts<Scalar>& x, RowVector<Scalar>& out) {
+    Workspace& w = scoring_;
+    errors(x, w.e);
+    const Matrix<Scalar>& e = w.e;
+    w.mean = e.colwise().mean();
+    out = w.mean;
+    if (ensemble_size() > 1 && config_.rpf_beta > 0)
+      out += Scalar(config_.rpf_beta) *
+             ((e.rowwise() - w.mean).array().square().colwise().sum() /
+              Scalar(ensemble_size() - 1))
+                 .matrix();
+    out = (out.array() - Scalar(config_.rpf_aleatoric_noise)).max(Scalar(0)).matrix();
   }
 
   /// One Adam step of every predictor on L = mean_j mean_inputs e_j; returns L before the step.
   Scalar update(const InputParts<Scalar>& raw) {
-    const InputParts<Scalar> x = normalised(raw);
-    const Matrix<Scalar> cat = concat(x);
-    const Index n = cat.cols(), D = config_.rpf_output_dim, B = ensemble_size();
+    Workspace& w = training_;
+    prepare(raw, w);
+    const Index n = w.predictor.a[0].cols(), D = config_.rpf_output_dim, B = ensemble_size();
     predictor_arena_->zero_grad();
     double loss = 0;
-    nn::MlpCache<Scalar> cache;
     for (Index j = 0; j < B; ++j) {
-      const Matrix<Scalar> target = prior(j, x);
-      const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward(cat, cache);
-      const Matrix<Scalar> diff = g - target;
-      loss += double(diff.squaredNorm()) / double(n * D * B);
-      predictors_[std::size_t(j)].backward(diff * (Scalar(2) / Scalar(n * D * B)), cache, nullptr);
+      const Matrix<Scalar>& target = prior(j, w);
+      const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward_cached(w.predictor);
+      w.diff = g - target;
+      loss += double(w.diff.squaredNorm()) / double(n * D * B);
+      w.diff *= Scalar(2) / Scalar(n * D * B);
+      predictors_[std::size_t(j)].backward(w.diff, w.predictor, nullptr);
     }
     adam_->step(predictor_arena_->values(), predictor_arena_->grads());
     return Scalar(loss);
@@ -153,20 +163,40 @@ class RndEnsemble {
   }
 
  private:
+  /// What the bonus and the update compute on the way, reused from call to call (one each:
+  /// they see batches of different sizes).
+  struct Workspace {
+    InputParts<Scalar> x;  ///< the inputs, normalised
+    nn::MlpCache<Scalar> prior, predictor;
+    Matrix<Scalar> embedded, e, diff;
+    RowVector<Scalar> mean;
+  };
+
   struct Prior {
     std::vector<nn::Linear<Scalar>> embed;
     std::optional<nn::Mlp<Scalar>> mlp;
   };
 
-  /// f_j(x): per-part embeddings, ReLU over their concatenation, then the MLP.
-  [[nodiscard]] Matrix<Scalar> prior(Index j, const InputParts<Scalar>& x) const {
+  /// f_j(x) of the prepared inputs: per-part embeddings, ReLU over their concatenation, then
+  /// the MLP (its output kept in the workspace until the next call).
+  const Matrix<Scalar>& prior(Index j, Workspace& ws) const {
     const Prior& f = priors_[std::size_t(j)];
+    const InputParts<Scalar>& x = ws.x;
     const Index w = config_.rpf_embedding_dim;
-    Matrix<Scalar> h(w * Index(x.size()), x.front().cols());
-    for (std::size_t p = 0; p < x.size(); ++p)
-      h.middleRows(Index(p) * w, w) = f.embed[p].forward(x[p]);
+    Matrix<Scalar>& h = ws.prior.input();
+    h.resize(w * Index(x.size()), x.front().cols());
+    for (std::size_t p = 0; p < x.size(); ++p) {
+      f.embed[p].forward(x[p], ws.embedded);
+      h.middleRows(Index(p) * w, w) = ws.embedded;
+    }
     nn::activate(nn::Activation::ReLU, h);
-    return f.mlp->forward(h);
+    return f.mlp->forward_cached(ws.prior);
+  }
+
+  /// The inputs normalised (ws.x) and concatenated into the predictors' input.
+  void prepare(const InputParts<Scalar>& raw, Workspace& ws) const {
+    normalise(raw, ws.x);
+    concat(ws.x, ws.predictor.input());
   }
 
   void check(const InputParts<Scalar>& x) const {
@@ -181,28 +211,27 @@ class RndEnsemble {
 
   /// x_p / sqrt(var_p + 1e-8) where var_p != 0, when rpf_norm_inputs (the reference divides
   /// by the running std without centring).
-  [[nodiscard]] InputParts<Scalar> normalised(const InputParts<Scalar>& raw) const {
+  void normalise(const InputParts<Scalar>& raw, InputParts<Scalar>& x) const {
     check(raw);
-    InputParts<Scalar> x = raw;
-    if (!config_.rpf_norm_inputs) return x;
+    x.resize(raw.size());
+    for (std::size_t p = 0; p < raw.size(); ++p) x[p] = raw[p];
+    if (!config_.rpf_norm_inputs) return;
     for (std::size_t p = 0; p < x.size(); ++p)
       for (Index r = 0; r < x[p].rows(); ++r) {
         const double var = rms_[p].var()(r);
         if (var != 0) x[p].row(r) /= Scalar(std::sqrt(var + 1e-8));
       }
-    return x;
   }
 
-  static Matrix<Scalar> concat(const InputParts<Scalar>& x) {
+  static void concat(const InputParts<Scalar>& x, Matrix<Scalar>& out) {
     Index rows = 0;
     for (const auto& p : x) rows += p.rows();
-    Matrix<Scalar> out(rows, x.front().cols());
+    out.resize(rows, x.front().cols());
     Index r = 0;
     for (const auto& p : x) {
       out.middleRows(r, p.rows()) = p;
       r += p.rows();
     }
-    return out;
   }
 
   BonusConfig config_;
@@ -212,6 +241,7 @@ class RndEnsemble {
   std::vector<nn::Mlp<Scalar>> predictors_;
   std::vector<RunningMeanStd> rms_;
   std::optional<optim::Adam<Scalar>> adam_;
+  Workspace scoring_, training_;
 };
 
 }  // namespace hyperx::bonus

@@ -14,8 +14,12 @@ namespace hyperx::nn {
 template <class Scalar>
 struct MlpCache {
   std::vector<Matrix<Scalar>> a;  ///< a[0] = input, a[l] = output of layer l (after activation)
-  Matrix<Scalar> grad;            ///< scratch for the backward pass
-  Matrix<Scalar> next_grad;
+  std::vector<Matrix<Scalar>> d;  ///< backward: d[l] = dL/d(output of layer l), one per layer
+  /// a[0], for the caller to fill before forward_cached; the other entries keep their storage.
+  Matrix<Scalar>& input() {
+    if (a.empty()) a.resize(1);
+    return a[0];
+  }
 };
 
 /// widths = {in, h_1, ..., h_k, out}: k + 1 Linear layers, `hidden` after each but the last,
@@ -96,12 +100,12 @@ class Mlp {
                     "Mlp::backward: the cache does not come from this Mlp's forward pass");
     detail::require_shape("Mlp::backward: output gradient", dy, out_features(),
                           cache.a.back().cols());
-    cache.grad = dy;
+    cache.d.resize(layers_.size());  // one matrix per layer: each keeps its shape
+    cache.d.back() = dy;
     for (std::size_t l = layers_.size(); l-- > 0;) {
-      activation_backward(activation_of(l), cache.a[l + 1], cache.grad);
-      Matrix<Scalar>* down = l > 0 ? &cache.next_grad : dx;
-      layers_[l].backward(cache.a[l], cache.grad, down, grads);
-      if (l > 0) cache.grad.swap(cache.next_grad);
+      activation_backward(activation_of(l), cache.a[l + 1], cache.d[l]);
+      Matrix<Scalar>* down = l > 0 ? &cache.d[l - 1] : dx;
+      layers_[l].backward(cache.a[l], cache.d[l], down, grads);
     }
   }
 

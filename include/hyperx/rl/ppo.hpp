@@ -182,8 +182,8 @@ class Ppo {
     adv = ((adv.array() - mean) / (stddev + Scalar(1e-5))).matrix();
     policy_.update_normalisers(inputs);
     // The whole rollout and the minibatches have their own caches: each keeps its size.
-    policy_.evaluate(inputs, storage.actions, w.rollout_cache, w.eval);
-    const RowVector<Scalar>& old_log_probs = w.old_log_probs = w.eval.log_probs;
+    policy_.evaluate(inputs, storage.actions, w.rollout_cache, w.rollout_eval);
+    const RowVector<Scalar>& old_log_probs = w.old_log_probs = w.rollout_eval.log_probs;
 
     PpoStats stats;
     stats.lr = adam_.learning_rate();
@@ -309,7 +309,7 @@ class Ppo {
     PolicyInput<Scalar> in, dinput;
     Matrix<Scalar> act;
     ActorCriticCache<Scalar> cache;
-    typename ActorCritic<Scalar>::Evaluation eval;
+    typename ActorCritic<Scalar>::Evaluation rollout_eval, eval;
     RowVector<Scalar> dvalue, dlogp, dentropy;
     Vector<Scalar> grads;  ///< laid out like the policy's arena
   };
@@ -320,7 +320,7 @@ class Ppo {
     PolicyInput<Scalar> inputs, dinput;
     RowVector<Scalar> adv, old_log_probs, old_values, old_lp, returns, advantages;
     ActorCriticCache<Scalar> rollout_cache;
-    typename ActorCritic<Scalar>::Evaluation eval;
+    typename ActorCritic<Scalar>::Evaluation rollout_eval, eval;
     std::vector<Index> order;
     std::vector<std::vector<Index>> minibatches;
     PpoLoss<Scalar> loss;

@@ -56,12 +56,29 @@ class Rl2 {
 
   // -- the belief model as the agent uses it (train::BeliefEncoder) ------------------------
 
-  [[nodiscard]] Belief prior(Index n) const { return latent(encoder_.prior(n)); }
+  [[nodiscard]] Belief prior(Index n) const {
+    Belief b = encoder_.prior(n);
+    latent(b);
+    return b;
+  }
   [[nodiscard]] Index hidden_size() const { return encoder_.hidden_size(); }
   void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
             const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief& out) const {
-    encoder_.step(actions, states, rewards, hidden, out);
-    out = latent(std::move(out));
+    StepWorkspace w;
+    step(actions, states, rewards, hidden, out, w);
+  }
+
+  /// What step and prior compute on the way, kept by the caller (train::HasStepWorkspace).
+  using StepWorkspace = vae::EncoderCache<Scalar>;
+  void step(const MatrixRef<Scalar>& actions, const MatrixRef<Scalar>& states,
+            const MatrixRef<Scalar>& rewards, Matrix<Scalar>& hidden, Belief& out,
+            StepWorkspace& w) const {
+    encoder_.step(actions, states, rewards, hidden, out, w);
+    latent(out);
+  }
+  void prior(Index n, Belief& out, StepWorkspace& w) const {
+    encoder_.prior(n, out, w);
+    latent(out);
   }
   void reset_hidden(Matrix<Scalar>& hidden, const Eigen::Ref<const RowVector<double>>& done) const {
     vae::RnnEncoder<Scalar>::reset_where(hidden, done);
@@ -70,9 +87,11 @@ class Rl2 {
   /// Re-encodes each environment's running meta-episode with the current core (its latent and
   /// hidden state after the steps so far), and starts a new rollout from those hidden states.
   void encode_running(Belief& belief, Matrix<Scalar>& hidden) {
-    const vae::TrajectoryBatch<Scalar> run = running_.running();
-    encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden);
-    belief = latent(std::move(belief));
+    vae::TrajectoryBatch<Scalar>& run = run_;
+    running_.running(run);
+    encoder_.encode_running(run.actions, run.next_obs, run.rewards, run.lengths, belief, hidden,
+                            run_cache_);
+    latent(belief);
     h0_ = hidden;
     steps_ = 0;
   }
@@ -114,10 +133,9 @@ class Rl2 {
   void encode_rollout(Matrix<Scalar>& latent_input) {
     detail::require(steps_ > 0, "Rl2::encode_rollout: no rollout recorded since encode_running");
     const Index n = steps_ * h0_.cols();
-    Belief b;
     encoder_.encode_rollout(roll_actions_.leftCols(n), roll_states_.leftCols(n),
-                            roll_rewards_.leftCols(n), h0_, roll_done_.head(n), cache_, b);
-    lat_ = latent(std::move(b));
+                            roll_rewards_.leftCols(n), h0_, roll_done_.head(n), cache_, lat_);
+    latent(lat_);
     latent_input.resize(2 * config_.latent_dim, n);
     latent_input << lat_.mean, lat_.logvar;
   }
@@ -137,7 +155,9 @@ class Rl2 {
     const Index L = config_.latent_dim, n = lat_.mean.cols();
     detail::require(n > 0, "Rl2::backward_rollout: run encode_rollout first");
     detail::require_shape("Rl2::backward_rollout: dlatent", dlatent, 2 * L, Index(cols.size()));
-    Matrix<Scalar> dmean = Matrix<Scalar>::Zero(L, n), dlogvar = Matrix<Scalar>::Zero(L, n);
+    Matrix<Scalar>&dmean = dmean_, &dlogvar = dlogvar_;
+    dmean.setZero(L, n);
+    dlogvar.setZero(L, n);
     for (std::size_t j = 0; j < cols.size(); ++j) {
       detail::require(cols[j] >= 0 && cols[j] < n, "Rl2::backward_rollout: column ", cols[j],
                       " is outside the rollout's ", n);
@@ -170,13 +190,12 @@ class Rl2 {
     return c;
   }
 
-  /// The policy's view of the heads: ReLU'd with add_nonlinearity_to_latent.
-  [[nodiscard]] Belief latent(Belief b) const {
+  /// The policy's view of the heads (in place): ReLU'd with add_nonlinearity_to_latent.
+  void latent(Belief& b) const {
     if (config_.add_nonlinearity_to_latent) {
       b.mean = b.mean.cwiseMax(Scalar(0));
       b.logvar = b.logvar.cwiseMax(Scalar(0));
     }
-    return b;
   }
 
   vae::VaeConfig config_;
@@ -189,7 +208,9 @@ class Rl2 {
   Matrix<Scalar> h0_, roll_actions_, roll_states_, roll_rewards_;
   RowVector<double> roll_done_;
   Index steps_ = 0;
-  vae::EncoderCache<Scalar> cache_;
+  vae::EncoderCache<Scalar> cache_, run_cache_;
+  vae::TrajectoryBatch<Scalar> run_;
+  Matrix<Scalar> dmean_, dlogvar_;
   Belief lat_;
   double last_grad_norm_ = 0;
 };

@@ -142,7 +142,7 @@ class Agent {
     (train::callback::begin(callbacks, *this), ...);
     bool stop = false;
     while (!done() && !stop) {
-      const train::IterationStats stats = iterate();
+      const train::IterationStats& stats = iterate();
       if (iteration_ % config_.run.eval_interval == 0 || done()) {
         // Every task is recorded so the strategy metrics see all of them.
         train::EvalReport report =
@@ -162,9 +162,14 @@ class Agent {
     return Rng(seed_).stream(1000 + std::uint64_t(iteration_))();
   }
 
-  /// One meta-training iteration (public for benchmarks and tests).
-  train::IterationStats iterate() {
-    train::IterationStats st;
+  /// One meta-training iteration (public for benchmarks and tests). The statistics stay valid
+  /// until the next call (the agent keeps their storage, so that an iteration allocates
+  /// nothing once every buffer has its size).
+  const train::IterationStats& iterate() {
+    train::IterationStats fresh;
+    fresh.bonus_parts.swap(stats_.bonus_parts);  // keep the names' storage
+    stats_ = std::move(fresh);
+    train::IterationStats& st = stats_;
     const Index N = config_.run.num_processes, T = config_.run.policy_num_steps;
     auto t0 = clock::now();
 
@@ -226,7 +231,7 @@ class Agent {
         vae_.reset_hidden(hidden_, s.done);
         vae::Belief<Scalar>& prior = ro.prior;
         if constexpr (train::HasStepWorkspace<Encoder>)
-          vae_.prior(1, prior, ro.belief_model);
+          vae_.prior(1, prior, ro.prior_model);
         else
           prior = vae_.prior(1);
         for (Index i = 0; i < N; ++i)
@@ -261,7 +266,7 @@ class Agent {
       if (has_bonus && !bonus_fitted_) {
         // Warm-up: score one rollout (this sets the bonus's input and return statistics) and
         // fit the bonus once, as if at the end of training, before the first real update.
-        if constexpr (has_bonus) (void)bonus_.reward(batch_, &vae_, update_rng_);
+        if constexpr (has_bonus) bonus::bonus_of(bonus_, batch_, &vae_, update_rng_, bonus_value_);
         auto t3 = clock::now();
         st.times.bonus += seconds(t2, t3);
         bonus_.update(config_.run.num_frames, &vae_, update_rng_);
@@ -503,15 +508,20 @@ class Agent {
   /// Step 3 of the iteration: bonus, returns, PPO, the VAE, the bonus's own update.
   void update(train::IterationStats& st, clock::time_point t2) {
     const auto& p = config_.policy;
-    RowVector<Scalar> rewards =
-        p.norm_rew_for_policy ? storage_.rewards_normalised : storage_.rewards_raw;
+    RowVector<Scalar>& rewards = rewards_;
+    rewards = p.norm_rew_for_policy ? storage_.rewards_normalised : storage_.rewards_raw;
     if constexpr (has_bonus) {
-      const bonus::BonusValue<Scalar> v = bonus_.reward(batch_, &vae_, update_rng_);
+      bonus::bonus_of(bonus_, batch_, &vae_, update_rng_, bonus_value_);
+      const bonus::BonusValue<Scalar>& v = bonus_value_;
       storage_.rewards_bonus = v.total;
       rewards += v.total;
       st.bonus = double(v.total.mean());
-      for (const auto& [name, part] : v.parts)
-        st.bonus_parts.emplace_back(name, double(part.mean()));
+      st.bonus_parts.resize(v.parts.size());
+      for (std::size_t k = 0; k < v.parts.size(); ++k) {
+        auto& [name, mean] = st.bonus_parts[k];
+        if (name != v.parts[k].first) name = v.parts[k].first;
+        mean = double(v.parts[k].second.mean());
+      }
     }
     auto t3 = clock::now();
     st.times.bonus += seconds(t2, t3);
@@ -542,6 +552,9 @@ class Agent {
   train::AgentConfig config_;
   std::uint64_t seed_;
   AgentOptions options_;
+  train::IterationStats stats_;           ///< of the last iteration
+  bonus::BonusValue<Scalar> bonus_value_;  ///< of the last rollout
+  RowVector<Scalar> rewards_;              ///< the rewards PPO sees (with the bonus)
   Env prototype_;
   env::VecEnv<Env> venv_;
   Encoder vae_;
@@ -559,7 +572,7 @@ class Agent {
   bonus::BonusBatch<Scalar> batch_;
   /// What one rollout step computes, kept from step to step so that its storage is reused.
   struct RolloutWork {
-    BeliefWorkspace belief_model;
+    BeliefWorkspace belief_model, prior_model;  // one per batch size: N and 1
     vae::Belief<Scalar> prior;
     typename rl::ActorCritic<Scalar>::Action act;
     rl::ActorCriticCache<Scalar> policy;

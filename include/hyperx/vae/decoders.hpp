@@ -164,8 +164,7 @@ class TaskDecoder {
                        Matrix<Scalar>* dZ, Scalar scale = 1) {
     const Index n = static_cast<Index>(z_cols.size());
     nn::MlpCache<Scalar>& cache = cache_;
-    cache.a.resize(1);
-    Matrix<Scalar>& x = cache.a[0];
+    Matrix<Scalar>& x = cache.input();
     x.resize(Z.rows(), n);
     for (Index j = 0; j < n; ++j) x.col(j) = Z.col(z_cols[std::size_t(j)]);
     const Matrix<Scalar>& y = mlp_.forward_cached(cache);

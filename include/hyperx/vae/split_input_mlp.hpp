@@ -96,7 +96,7 @@ class SplitInputMlp {
                       Matrix<Scalar>* dZ, Matrix<Scalar>* dE, Scalar scale = 1,
                       ThreadPool* pool = nullptr) {
     check(Z, E, target, pairs);
-    first_layer(Z, E);
+    first_layer(Z, E, A_, C_);
     const Index h1 = first_->out_features();
     dA_.setZero(h1, Z.cols());
     dC_.setZero(h1, E.cols());
@@ -120,11 +120,10 @@ class SplitInputMlp {
       // the matrices keep their size from chunk to chunk and shard to shard.
       const Index chunks = (end - begin + chunk - 1) / chunk;
       const Index width = chunks > 0 ? (end - begin + chunks - 1) / chunks : 0;
-      w.cache.a.resize(1);
       for (Index g0 = begin; g0 < end; g0 += width) {
         const Index n = std::min(width, end - g0);
-        Matrix<Scalar>& p = w.cache.a[0];
-        gather_first_layer(pairs, g0, n, p, width);
+        Matrix<Scalar>& p = w.cache.input();
+        gather_first_layer(A_, C_, pairs, g0, n, p, width);
         if (rest_) nn::activate(nn::Activation::ReLU, p);
         const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
         w.dy.resize(out_dim_, width);
@@ -210,12 +209,10 @@ class SplitInputMlp {
                     const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
                     RowVector<Scalar>& out) {
     check(Z, E, target, pairs);
-    first_layer(Z, E);
-    if (scratch_.empty()) scratch_.resize(1);
-    Scratch& w = scratch_[0];
-    w.cache.a.resize(1);
-    Matrix<Scalar>& p = w.cache.a[0];
-    gather_first_layer(pairs, 0, pairs.size(), p, pairs.size());
+    Scoring& w = scoring_;  // apart from the grid's storage: other sizes
+    first_layer(Z, E, w.A, w.C);
+    Matrix<Scalar>& p = w.cache.input();
+    gather_first_layer(w.A, w.C, pairs, 0, pairs.size(), p, pairs.size());
     if (rest_) nn::activate(nn::Activation::ReLU, p);
     const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
     out.resize(pairs.size());
@@ -267,20 +264,22 @@ class SplitInputMlp {
   }
 
   /// A = W_z Z and C = W_e E + b, the two halves of the first layer.
-  void first_layer(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E) {
+  void first_layer(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E, Matrix<Scalar>& A,
+                   Matrix<Scalar>& C) const {
     const auto W = first_->weight();
-    nn::gemm(A_, W.leftCols(latent_dim_), Z);
-    nn::gemm(C_, W.rightCols(embed_dim_), E);
-    C_.colwise() += first_->bias().col(0);
+    nn::gemm(A, W.leftCols(latent_dim_), Z);
+    nn::gemm(C, W.rightCols(embed_dim_), E);
+    C.colwise() += first_->bias().col(0);
   }
   /// p(:, j) = A(:, z_{g0+j}) + C(:, e_{g0+j}) for j < n: the first pre-activation of the pairs;
   /// columns n..width-1 repeat pair g0 (padding: their gradient is set to zero).
-  void gather_first_layer(const DecodePairs<Scalar>& pairs, Index g0, Index n, Matrix<Scalar>& p,
-                          Index width) const {
-    p.resize(A_.rows(), width);
+  static void gather_first_layer(const Matrix<Scalar>& A, const Matrix<Scalar>& C,
+                                 const DecodePairs<Scalar>& pairs, Index g0, Index n,
+                                 Matrix<Scalar>& p, Index width) {
+    p.resize(A.rows(), width);
     for (Index j = 0; j < width; ++j) {
       const Index g = j < n ? g0 + j : g0;
-      p.col(j) = A_.col(pairs.z[g]) + C_.col(pairs.e[g]);
+      p.col(j) = A.col(pairs.z[g]) + C.col(pairs.e[g]);
     }
   }
 
@@ -288,6 +287,11 @@ class SplitInputMlp {
   struct Scratch {
     nn::MlpCache<Scalar> cache;
     Matrix<Scalar> dy, dh;
+  };
+  /// What mse_per_pair keeps between calls.
+  struct Scoring {
+    Matrix<Scalar> A, C;
+    nn::MlpCache<Scalar> cache;
   };
   /// What one shard adds to the result.
   struct Shard {
@@ -301,6 +305,7 @@ class SplitInputMlp {
   // Kept between calls, so that a steady-state update allocates nothing.
   Matrix<Scalar> A_, C_, dA_, dC_;
   std::vector<Scratch> scratch_;
+  Scoring scoring_;
   std::vector<Shard> shards_;
   std::vector<Index> owner_;
 };

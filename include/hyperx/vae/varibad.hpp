@@ -283,14 +283,14 @@ class VariBad {
     err.setZero(n);
     if (reward_) {
       max_rew_ = std::max(max_rew_, double(rewards.cwiseAbs().maxCoeff()));
-      reward_->embed(prev_obs, actions, next_obs, w.emb);
+      reward_->embed(prev_obs, actions, next_obs, w.reward);
       reward_targets(rewards, w.target);
-      reward_->mlp().mse_per_pair(w.z, w.emb.e, w.target, w.same, w.part);
+      reward_->mlp().mse_per_pair(w.z, w.reward.e, w.target, w.same, w.part);
       err += Scalar(config_.rew_loss_coeff) * w.part;
     }
     if (state_) {
-      state_->embed(prev_obs, actions, next_obs, w.emb);
-      state_->mlp().mse_per_pair(w.z, w.emb.e, next_obs, w.same, w.part);
+      state_->embed(prev_obs, actions, next_obs, w.state);
+      state_->mlp().mse_per_pair(w.z, w.state.e, next_obs, w.same, w.part);
       err += Scalar(config_.state_loss_coeff) * w.part;
     }
     if (task_ && (tasks.size() > 0 || !task_ids.empty()))
@@ -367,7 +367,7 @@ class VariBad {
   struct Scoring {
     Matrix<Scalar> eps, z, target;
     DecodePairs<Scalar> same;  ///< (j, j) for every transition
-    TransitionEmbedding<Scalar> emb;
+    TransitionEmbedding<Scalar> reward, state;
     RowVector<Scalar> part;
   };
 
