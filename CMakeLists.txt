@@ -41,6 +41,23 @@ else()
   message(STATUS "hyperx: HYPERX_WITH_MUJOCO is OFF: leaving out sparse_cheetah_dir and sparse_ant_goal (tests, trainers, benchmarks)")
 endif()
 
+# ---- MPI (optional): data-parallel training across processes (mpirun -np K hyperx-train) ------
+# Debian's OpenMPI (libopenmpi-dev, openmpi-bin). Only the trainer links it; the core headers
+# never include it (hyperx/mpi/communicator.hpp is the one header that does).
+option(HYPERX_WITH_MPI "Build hyperx-train with MPI data-parallel training (Debian: libopenmpi-dev)" ON)
+set(HYPERX_HAVE_MPI OFF)
+if(HYPERX_WITH_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+  if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
+    set(HYPERX_HAVE_MPI ON)
+    message(STATUS "hyperx: MPI ${MPI_CXX_VERSION} found: hyperx-train runs under mpirun (${MPIEXEC_EXECUTABLE})")
+  else()
+    message(STATUS "hyperx: MPI not found (Debian: libopenmpi-dev openmpi-bin): hyperx-train runs in one process only")
+  endif()
+else()
+  message(STATUS "hyperx: HYPERX_WITH_MPI is OFF: hyperx-train runs in one process only")
+endif()
+
 # ---- the library: headers only, Eigen is its one dependency -------------------------------
 add_library(hyperx INTERFACE)
 add_library(hyperx::hyperx ALIAS hyperx)

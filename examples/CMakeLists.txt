@@ -47,6 +47,10 @@ endif()
 
 add_executable(hyperx-train train_main.cpp)
 target_link_libraries(hyperx-train PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
+if(HYPERX_HAVE_MPI)
+  target_link_libraries(hyperx-train PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(hyperx-train PRIVATE HYPERX_HAVE_MPI)
+endif()
 add_executable(hyperx-eval eval_main.cpp)
 target_link_libraries(hyperx-eval PRIVATE hyperx_trainers hyperx_project_options CLI11::CLI11)
 

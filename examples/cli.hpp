@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <hyperx/core/communicator.hpp>
 #include <hyperx/train/config.hpp>
 #include <hyperx/train/fields.hpp>
 #include <hyperx/train/presets.hpp>
@@ -65,6 +66,11 @@ struct Options {
   train::AgentConfig config;  ///< the flat configuration (a preset plus overrides)
   bool resume = false;        ///< train: continue from dir/checkpoint
   std::string command;        ///< the command line, recorded in config.json
+  /// The processes of a run under mpirun (null: one process); rank 0 writes the run folder.
+  Communicator* communicator = nullptr;
+  [[nodiscard]] int processes() const { return communicator ? communicator->size() : 1; }
+  [[nodiscard]] int rank() const { return communicator ? communicator->rank() : 0; }
+  int run_processes = 1;  ///< resume and hyperx-eval: the processes the run was trained by
 
   // hyperx-eval
   Index eval_tasks = 100;
@@ -77,6 +83,7 @@ struct RunInfo {
   std::string env, method;
   std::uint64_t seed = 1;
   unsigned threads = 1;
+  int processes = 1;  ///< of a data-parallel run (mpirun -np K)
   train::AgentConfig config;
 };
 

@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
     o.threads = app.get_option("--threads")->count() > 0 ? threads : info.threads;
     detail::require(o.threads > 0, "--threads: expected a positive number of threads, got 0");
     o.config = info.config;
+    o.run_processes = info.processes;
     o.dir = run;
     o.eval_tasks = Index(tasks);
     o.eval_seed = seed;

@@ -108,6 +108,7 @@ RunInfo read_run(const fs::path& dir) {
     r.method = need("method").get<std::string>();
     r.seed = need("seed").get<std::uint64_t>();
     if (j.contains("threads")) r.threads = j["threads"].get<unsigned>();
+    if (j.contains("processes")) r.processes = j["processes"].get<int>();
   } catch (const json::exception& e) {
     throw Error("'" + file.string() + "': " + e.what());
   }
@@ -123,6 +124,7 @@ void write_run(const Options& o, const std::string& config_json) {
   j["method"] = o.method;
   j["seed"] = o.seed;
   j["threads"] = o.threads;
+  j["processes"] = o.processes();
   j["library_version"] = hyperx::version_string;
   j["compiler"] = compiler();
   j["cpu"] = cpu_model();

@@ -19,6 +19,13 @@
 
 #include "cli.hpp"
 
+#ifdef HYPERX_HAVE_MPI
+#include <cstdlib>
+#include <optional>
+
+#include <hyperx/mpi/communicator.hpp>
+#endif
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -70,6 +77,14 @@ void list() {
   }
 }
 
+/// Whether an MPI launcher (mpirun) started this process: only then is MPI initialised, so a
+/// run of one process never depends on it.
+[[maybe_unused]] bool launched_by_mpirun() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
 /// Files a run writes into its directory (what --overwrite removes; nothing else is touched).
 void remove_run_files(const fs::path& dir) {
   for (const char* name : {"config.json", "metrics.csv", "iterations.jsonl", "learning_curve.png",
@@ -80,6 +95,32 @@ void remove_run_files(const fs::path& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef HYPERX_HAVE_MPI
+  // mpirun -np K hyperx-train ...: K processes train one agent (AgentOptions::communicator).
+  std::optional<hyperx::mpi::Session> session;
+  std::optional<hyperx::mpi::MpiCommunicator> world;
+  if (launched_by_mpirun()) {
+    session.emplace(argc, argv);
+    world.emplace();
+  }
+  hyperx::Communicator* communicator = world ? &*world : nullptr;
+#else
+  hyperx::Communicator* communicator = nullptr;
+#endif
+  // An error on one of several processes ends them all (the others would wait for it forever
+  // in their next collective call); a process alone just returns the status.
+  const auto fail = [&](int status) {
+    if (communicator && communicator->size() > 1) {
+      std::fflush(stderr);
+#ifdef HYPERX_HAVE_MPI
+      hyperx::mpi::Session::abort(status);
+#endif
+    }
+    return status;
+  };
+  const std::string who = communicator && communicator->size() > 1
+                              ? "hyperx-train (rank " + std::to_string(communicator->rank()) + ")"
+                              : "hyperx-train";
   hyperx::keep_freed_memory();  // the loop's large temporaries are reused, not page-faulted in
   CLI::App app{
       "Meta-trains an agent on one of the HyperX paper's environments. The run directory gets\n"
@@ -152,6 +193,7 @@ int main(int argc, char** argv) {
     }
     cli::Options o;
     o.mode = cli::Options::Mode::train;
+    o.communicator = communicator;
     for (int i = 0; i < argc; ++i) o.command += (i ? " " : "") + std::string(argv[i]);
     detail::require(threads > 0, "--threads: expected a positive number of threads, got 0");
     o.threads = threads;
@@ -173,6 +215,10 @@ int main(int argc, char** argv) {
       o.config = run.config;
       o.dir = resume;
       o.resume = true;
+      o.run_processes = run.processes;
+      detail::require(run.processes == o.processes(), "'", resume, "' was trained by ",
+                      run.processes, " processes (mpirun -np ", run.processes,
+                      "); resume it with as many, not ", o.processes());
     } else {
       o.env = env;
       o.method = method;
@@ -185,7 +231,8 @@ int main(int argc, char** argv) {
       o.config.validate();
       o.dir = out.empty() ? fs::path("runs") / (env + "_" + method + "_s" + std::to_string(seed))
                           : fs::path(out);
-      if (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint")) {
+      // Rank 0 alone looks at and clears the folder (the others would race its config.json).
+      if (o.rank() == 0 && (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint"))) {
         detail::require(overwrite, "'", o.dir.string(),
                         "' already holds a run; continue it with --resume ", o.dir.string(),
                         ", or pass --overwrite to start again");
@@ -194,10 +241,10 @@ int main(int argc, char** argv) {
     }
     return cli::run(o);
   } catch (const Error& e) {
-    std::fprintf(stderr, "hyperx-train: %s\n", e.what());
-    return 2;
+    std::fprintf(stderr, "%s: %s\n", who.c_str(), e.what());
+    return fail(2);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "hyperx-train: error: %s\n", e.what());
-    return 1;
+    std::fprintf(stderr, "%s: error: %s\n", who.c_str(), e.what());
+    return fail(1);
   }
 }

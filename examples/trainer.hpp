@@ -11,6 +11,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -270,8 +272,11 @@ extern "C" inline void on_stop_signal(int sig) {
 }
 
 /// Stops training after the current iteration on SIGINT or SIGTERM, so the callbacks' on_end
-/// hooks save a checkpoint and the pictures; a second signal kills the process.
+/// hooks save a checkpoint and the pictures; a second signal kills the process. In a run of
+/// several processes, all stop after the same iteration: the first one any of them is signalled
+/// in (the flag is max-reduced every iteration).
 struct StopOnSignal {
+  Communicator* communicator = nullptr;
   template <class Agent>
   void on_begin(Agent&) {
     stop_signal = 0;
@@ -280,7 +285,9 @@ struct StopOnSignal {
   }
   template <class Agent>
   bool on_iteration(Agent&, const train::IterationStats&) {
-    return stop_signal != 0;
+    double stop = stop_signal;
+    if (communicator) communicator->max(std::span<double>(&stop, 1));
+    return stop != 0;
   }
   template <class Agent>
   void on_end(Agent&) {
@@ -291,37 +298,57 @@ struct StopOnSignal {
 
 // ---- the drivers ---------------------------------------------------------------------------
 
+/// Where rank r keeps its checkpoint: the run's checkpoint/ for rank 0, checkpoint/rank<r>/.
+inline fs::path checkpoint_of(const fs::path& dir, int rank) {
+  return rank == 0 ? dir / "checkpoint" : dir / "checkpoint" / ("rank" + std::to_string(rank));
+}
+
 template <class Agent>
 int train_agent(const Options& o) {
   using clock = std::chrono::steady_clock;
   const fs::path& dir = o.dir;
-  Agent agent(o.config, o.seed, typename Agent::env_type{}, AgentOptions{o.threads});
+  Agent agent(o.config, o.seed, typename Agent::env_type{},
+              AgentOptions{.threads = o.threads, .communicator = o.communicator});
+  // Rank 0 writes the run folder; every rank keeps its own checkpoint (its environments,
+  // buffers and streams differ): rank r > 0 in checkpoint/rank<r>.
+  const bool lead = o.rank() == 0;
+  const fs::path checkpoint_dir = checkpoint_of(dir, o.rank());
   if (o.resume) {
-    train::load_checkpoint(agent, dir / "checkpoint");
-    note_resumed(dir);
-    std::printf("hyperx-train: resuming %s on %s (seed %llu) in %s at iteration %ld, %.0f frames\n",
+    train::load_checkpoint(agent, checkpoint_dir);
+    if (lead) note_resumed(dir);
+    if (lead)
+      std::printf("hyperx-train: resuming %s on %s (seed %llu) in %s at iteration %ld, %.0f frames\n",
                 o.method.c_str(), o.env.c_str(), static_cast<unsigned long long>(o.seed),
                 dir.c_str(), long(agent.iteration()), agent.frames());
-  } else {
+  } else if (lead) {
     write_run(o, train::to_json(agent.config()));
     std::printf(
-        "hyperx-train: %s on %s (seed %llu), %.3g frames, %ld processes, %u thread%s -> %s\n",
+        "hyperx-train: %s on %s (seed %llu), %.3g frames, %ld environments, %u thread%s%s -> %s\n",
         o.method.c_str(), o.env.c_str(), static_cast<unsigned long long>(o.seed),
         agent.config().run.num_frames, long(agent.config().run.num_processes), o.threads,
-        o.threads == 1 ? "" : "s", dir.c_str());
+        o.threads == 1 ? "" : "s",
+        o.processes() > 1 ? (", x " + std::to_string(o.processes()) + " processes").c_str() : "",
+        dir.c_str());
   }
   std::fflush(stdout);
 
-  train::Progress progress;
-  train::CsvLog csv(dir);
-  train::JsonLines jsonl(dir);
-  train::PeriodicCheckpoint checkpoint(dir / "checkpoint");
-  Pictures pictures(dir, o.method + " on " + o.env + ", seed " + std::to_string(o.seed));
-  StopOnSignal stop;
+  train::PeriodicCheckpoint checkpoint(checkpoint_dir);
+  StopOnSignal stop{o.communicator};
   const double frames0 = agent.frames();
+  const Index iterations0 = agent.iteration();
   const auto t0 = clock::now();
-  agent.train(progress, csv, jsonl, checkpoint, pictures, stop);
+  std::optional<Pictures> pictures;
+  if (lead) {
+    train::Progress progress;
+    train::CsvLog csv(dir);
+    train::JsonLines jsonl(dir);
+    pictures.emplace(dir, o.method + " on " + o.env + ", seed " + std::to_string(o.seed));
+    agent.train(progress, csv, jsonl, checkpoint, *pictures, stop);
+  } else {
+    agent.train(checkpoint, stop);
+  }
   const double wall = std::chrono::duration<double>(clock::now() - t0).count();
+  if (!lead) return stop_signal != 0 ? 128 + int(stop_signal) : 0;
 
   const double frames = agent.frames() - frames0;
   std::printf("\n%s: %.0f frames (%ld iterations)", agent.done() ? "done" : "stopped",
@@ -330,8 +357,14 @@ int train_agent(const Options& o) {
   std::printf("\nwall time %s (training in total %s), %.0f frames/s\n",
               train::compact_duration(wall).c_str(),
               train::compact_duration(agent.elapsed()).c_str(), wall > 0 ? frames / wall : 0.0);
-  if (!pictures.curve().empty()) {
-    const CurvePoint& last = pictures.curve().back();
+  if (o.processes() > 1 && o.communicator) {
+    const double iterations = std::max<double>(1, double(agent.iteration() - iterations0));
+    std::printf("%d processes: all-reduce %.2f MB and %.2f ms per iteration (rank 0)\n",
+                o.processes(), double(o.communicator->bytes_moved()) / 1e6 / iterations,
+                1e3 * o.communicator->seconds_spent() / iterations);
+  }
+  if (!pictures->curve().empty()) {
+    const CurvePoint& last = pictures->curve().back();
     std::printf("last evaluation (%.0f frames, %ld tasks): return per episode", last.frames,
                 long(agent.config().run.eval_tasks));
     for (std::size_t k = 0; k < last.mean.size(); ++k)
@@ -340,17 +373,32 @@ int train_agent(const Options& o) {
   }
   std::printf(
       "files in %s: config.json, metrics.csv, iterations.jsonl, learning_curve.png,\n"
-      "  checkpoint/agent.bin, rollouts/task0..%ld.svg\n",
-      dir.c_str(), long(picture_tasks - 1));
+      "  checkpoint/agent.bin, rollouts/task0..%ld.svg%s\n",
+      dir.c_str(), long(picture_tasks - 1),
+      o.processes() > 1 ? ", checkpoint/rank<r>/agent.bin of the other ranks" : "");
   if (!agent.done()) std::printf("continue with: hyperx-train --resume %s\n", dir.c_str());
   std::fflush(stdout);
   return stop_signal != 0 ? 128 + int(stop_signal) : 0;
 }
 
+/// Rank 0 of a data-parallel run's K processes, alone: what loads and evaluates its checkpoint
+/// (the collectives do nothing: evaluating trains nothing).
+class LoneRank final : public Communicator {
+ public:
+  explicit LoneRank(int processes) : processes_(processes) {}
+  [[nodiscard]] int size() const override { return processes_; }
+
+ private:
+  int processes_;
+};
+
 template <class Agent>
 int evaluate_agent(const Options& o) {
   using clock = std::chrono::steady_clock;
-  Agent agent(o.config, o.seed, typename Agent::env_type{}, AgentOptions{o.threads});
+  LoneRank lone(o.run_processes);
+  Agent agent(o.config, o.seed, typename Agent::env_type{},
+              AgentOptions{.threads = o.threads,
+                           .communicator = o.run_processes > 1 ? &lone : nullptr});
   train::load_checkpoint(agent, o.dir / "checkpoint");
   detail::require(o.eval_tasks > 0, "--tasks: expected a positive number, got ", o.eval_tasks);
   const Index record = o.render ? std::min<Index>(8, o.eval_tasks) : 0;

@@ -11,6 +11,7 @@ HYPERX_DEPS=(
   libbenchmark-dev          # kernel benchmarks
   libcli11-dev              # the trainer CLI (examples/)
   libmujoco-dev             # the MuJoCo tasks (optional for the core headers)
+  libopenmpi-dev openmpi-bin  # data-parallel training with mpirun (optional)
 )
 
 missing=()

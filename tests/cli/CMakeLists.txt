@@ -7,12 +7,13 @@ if(NOT HYPERX_BASH)
   return()
 endif()
 
-# cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> <case> <hyperx-results>
+# cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir> <case> <hyperx-results> [mpirun]
 function(hyperx_cli_test name case)
   add_test(NAME ${name}
     COMMAND ${HYPERX_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh
       $<TARGET_FILE:hyperx-train> $<TARGET_FILE:hyperx-eval>
-      ${CMAKE_CURRENT_BINARY_DIR}/${name} ${case} $<TARGET_FILE:hyperx-results>)
+      ${CMAKE_CURRENT_BINARY_DIR}/${name} ${case} $<TARGET_FILE:hyperx-results>
+      ${MPIEXEC_EXECUTABLE})
   set_tests_properties(${name} PROPERTIES LABELS "cli" TIMEOUT 60)
 endfunction()
 
@@ -24,4 +25,9 @@ hyperx_cli_test(cli_results results)
 if(HYPERX_HAVE_MUJOCO)
   hyperx_cli_test(cli_mujoco mujoco)
   set_tests_properties(cli_mujoco PROPERTIES TIMEOUT 300)
+endif()
+# Two processes with mpirun, where MPI was found (HYPERX_HAVE_MPI).
+if(HYPERX_HAVE_MPI)
+  hyperx_cli_test(cli_mpi mpi)
+  set_tests_properties(cli_mpi PROPERTIES TIMEOUT 180)
 endif()

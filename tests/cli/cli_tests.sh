@@ -3,7 +3,7 @@
 # examples/CMakeLists.txt).
 #
 #   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
-#                kill_resume|baselines|bad_input|list|results|mujoco <hyperx-results>
+#                kill_resume|baselines|bad_input|list|results|mujoco|mpi <hyperx-results> [mpirun]
 set -euo pipefail
 
 TRAIN=$1
@@ -11,6 +11,7 @@ EVAL=$2
 WORK=$3
 CASE=$4
 RESULTS=${5:-}
+MPIRUN=${6:-}
 
 fail() {
   echo "FAIL: $*" >&2
@@ -205,6 +206,65 @@ baselines)
   expect_error 2 "add_nonlinearity_to_latent" "$TRAIN" --method varibad --frames 400 \
     --set add_nonlinearity_to_latent=true --out "$WORK/varibad.bad"
   echo "ok: rl2 and humplik train, stop, resume bit-exactly and reject bad fields"
+  ;;
+mpi)
+  # Two processes training one agent (mpirun -np 2): one run folder written by rank 0, each
+  # rank's own checkpoint, a stop agreed by both ranks, a bit-exact resume with the same count
+  # of processes and a clear error with another.
+  [[ -n $MPIRUN ]] || fail "no mpirun given"
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+  MPI=("$MPIRUN" -np 2 --oversubscribe)
+  A=$WORK/mpiA
+  B=$WORK/mpiB
+  rm -rf "$A" "$B"
+  mkdir -p "$WORK"
+  "${MPI[@]}" "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
+    --set "${TINY[@]}" --out "$A" >"$WORK/mpiA.log" 2>&1 || fail "mpirun run A failed: $(cat "$WORK/mpiA.log")"
+  grep -q "^done: $FRAMES frames" "$WORK/mpiA.log" || fail "run A did not finish: $(cat "$WORK/mpiA.log")"
+  grep -q "2 processes" "$WORK/mpiA.log" || fail "run A does not say it ran on 2 processes"
+  [[ $(grep -c "^done: " "$WORK/mpiA.log") == 1 ]] || fail "more than rank 0 printed the summary"
+  grep -q "all-reduce" "$WORK/mpiA.log" || fail "run A does not report its all-reduce volume"
+  for f in config.json metrics.csv iterations.jsonl learning_curve.png checkpoint/agent.bin \
+    checkpoint/rank1/agent.bin; do
+    [[ -s $A/$f ]] || fail "$A/$f is missing or empty"
+  done
+  grep -q '"processes": 2' "$A/config.json" || fail "config.json does not record 2 processes"
+  # The frames are those of both ranks: half the iterations of a single-process run.
+  [[ $(wc -l <"$A/iterations.jsonl") == $((FRAMES / 400)) ]] || fail "iterations.jsonl: expected $((FRAMES / 400)) lines"
+  cmp -s "$A/checkpoint/agent.bin" "$A/checkpoint/rank1/agent.bin" &&
+    fail "both ranks saved the same state (their environments should differ)"
+
+  # B: the same run, stopped by SIGTERM to both ranks once it has a metrics row, then resumed.
+  "${MPI[@]}" "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
+    --set "${TINY[@]}" --out "$B" >"$WORK/mpiB1.log" 2>&1 &
+  pid=$!
+  for _ in $(seq 4000); do
+    [[ $(rows "$B/metrics.csv") -ge 1 ]] && break
+    sleep 0.005
+  done
+  # The ranks' command lines start with the program (mpirun's with mpirun): signal the ranks.
+  pkill -TERM -f "^$TRAIN .*--out $B" || fail "run B ended before it could be stopped"
+  status=0
+  wait $pid || status=$?
+  [[ $status != 0 ]] || fail "run B was not stopped"
+  grep -q "^stopped: " "$WORK/mpiB1.log" || fail "run B did not report the stop: $(cat "$WORK/mpiB1.log")"
+  expect_error 2 "trained by 2 processes.*1" "$TRAIN" --resume "$B"
+  "${MPI[@]}" "$TRAIN" --resume "$B" >"$WORK/mpiB2.log" 2>&1 || fail "resume failed: $(cat "$WORK/mpiB2.log")"
+  grep -q "^done: $FRAMES frames" "$WORK/mpiB2.log" || fail "run B did not finish: $(cat "$WORK/mpiB2.log")"
+  diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$B/metrics.csv") ||
+    fail "metrics.csv of the resumed 2-process run differs"
+
+  # One process under mpirun is exactly the run without it.
+  C=$WORK/mpiC
+  D=$WORK/mpiD
+  rm -rf "$C" "$D"
+  "$MPIRUN" -np 1 "$TRAIN" --env treasure_mountain --method hyperx --frames 2000 --seed 3 \
+    --set "${TINY[@]}" --out "$C" >"$WORK/mpiC.log" 2>&1 || fail "mpirun -np 1 failed: $(cat "$WORK/mpiC.log")"
+  "$TRAIN" --env treasure_mountain --method hyperx --frames 2000 --seed 3 \
+    --set "${TINY[@]}" --out "$D" >"$WORK/mpiD.log" 2>&1 || fail "run D failed"
+  diff <(without_wall_time "$C/metrics.csv") <(without_wall_time "$D/metrics.csv") ||
+    fail "mpirun -np 1 trained differently from a single process"
+  echo "PASS"
   ;;
 bad_input)
   D=$WORK/bad

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -85,8 +86,12 @@ class RndEnsemble {
   void update_normalisation(const InputParts<Scalar>& x) {
     check(x);
     for (std::size_t p = 0; p < x.size(); ++p)
-      rms_[p].update(x[p], RunningMeanStd::BatchVariance::Sample);
+      rms_[p].update(x[p], RunningMeanStd::BatchVariance::Sample, comm_);
   }
+
+  /// Data-parallel training: the input statistics merge every process's inputs and the
+  /// predictors' gradients are averaged over `comm`'s processes (null: this process alone).
+  void set_communicator(Communicator* comm) { comm_ = comm; }
 
   /// e_j for every pair j (rows) and input (columns): mean over outputs of (f_j - g_j)^2.
   [[nodiscard]] Matrix<Scalar> errors(const InputParts<Scalar>& raw) {
@@ -142,6 +147,9 @@ class RndEnsemble {
       w.diff *= Scalar(2) / Scalar(n * D * B);
       predictors_[std::size_t(j)].backward(w.diff, w.predictor, nullptr);
     }
+    if (comm_)
+      comm_->average(std::span<Scalar>(predictor_arena_->grads().data(),
+                                       std::size_t(predictor_arena_->size())));
     adam_->step(predictor_arena_->values(), predictor_arena_->grads());
     return Scalar(loss);
   }
@@ -242,6 +250,7 @@ class RndEnsemble {
   std::vector<RunningMeanStd> rms_;
   std::optional<optim::Adam<Scalar>> adam_;
   Workspace scoring_, training_;
+  Communicator* comm_ = nullptr;
 };
 
 }  // namespace hyperx::bonus

@@ -1,6 +1,9 @@
 // Running mean and variance of a stream of vectors, merged batch by batch.
 #pragma once
 
+#include <span>
+
+#include "hyperx/core/communicator.hpp"
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/types.hpp"
 
@@ -29,10 +32,12 @@ class RunningMeanStd {
   /// used by the reference policy's input normalisation).
   enum class BatchVariance { Population, Sample };
 
-  /// Merge a batch, one sample per column.
+  /// Merge a batch, one sample per column. With a communicator of K > 1 processes, the K
+  /// processes' batches are merged in rank order (each process passes its own), so every
+  /// process keeps the same statistics, those of all the processes' data.
   template <class Derived>
   void update(const Eigen::MatrixBase<Derived>& batch,
-              BatchVariance kind = BatchVariance::Population) {
+              BatchVariance kind = BatchVariance::Population, Communicator* comm = nullptr) {
     detail::require_rows("RunningMeanStd::update: batch", batch, dim());
     detail::require(batch.cols() > 0, "RunningMeanStd::update: batch must have >= 1 column");
     detail::require_finite("RunningMeanStd::update: batch", batch);
@@ -45,7 +50,23 @@ class RunningMeanStd {
     batch_mean_ = x.rowwise().mean();
     const double denominator = kind == BatchVariance::Sample && n_b > 1 ? n_b - 1 : n_b;
     batch_var_ = (x.colwise() - batch_mean_).array().square().rowwise().sum() / denominator;
-    merge(batch_mean_, batch_var_, n_b);
+    if (!comm || comm->size() == 1) {
+      merge(batch_mean_, batch_var_, n_b);
+      return;
+    }
+    // [mean; var; count] of every process, merged in rank order.
+    const Index d = dim(), K = comm->size();
+    moments_.resize(2 * d + 1);
+    moments_ << batch_mean_, batch_var_, n_b;
+    all_.resize((2 * d + 1) * K);
+    comm->gather(std::span<const double>(moments_.data(), std::size_t(moments_.size())),
+                 std::span<double>(all_.data(), std::size_t(all_.size())));
+    for (Index k = 0; k < K; ++k) {
+      const auto m = all_.segment(k * (2 * d + 1), 2 * d + 1);
+      batch_mean_ = m.head(d);
+      batch_var_ = m.segment(d, d);
+      merge(batch_mean_, batch_var_, m(2 * d));
+    }
   }
 
   /// Merge precomputed batch moments (mean, population variance, count).
@@ -90,7 +111,7 @@ class RunningMeanStd {
   double count_;
   // Scratch of update and merge, not state.
   Matrix<double> batch_;
-  Vector<double> batch_mean_, batch_var_, delta_;
+  Vector<double> batch_mean_, batch_var_, delta_, moments_, all_;
 };
 
 }  // namespace hyperx

@@ -1,10 +1,13 @@
-// A small fixed thread pool for data-parallel loops (stepping expensive environments).
+// A small fixed thread pool for data-parallel loops: the environments' steps, PPO's minibatch
+// shards and the VAE's decoder grid.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <type_traits>
 #include <vector>
@@ -20,20 +23,25 @@ namespace hyperx {
 /// f is called through a reference (no std::function), so a parallel loop allocates nothing.
 /// f takes the index, or the index and the thread's number in [0, threads) for per-thread
 /// scratch storage (never for anything that enters a result).
+///
+/// A loop of an iteration is short (one environment step of 16 environments takes
+/// microseconds), so waking a sleeping thread would cost more than the work: the threads spin
+/// for a while (about 50 microseconds) on the next loop, and on the end of the current one,
+/// before they block on a condition variable.
 class ThreadPool {
  public:
   explicit ThreadPool(unsigned threads = 1) : threads_(threads) {
     detail::require(threads >= 1, "ThreadPool: threads must be >= 1, got ", threads);
-    for (unsigned w = 1; w < threads; ++w) workers_.emplace_back([this, w] { work(w); });
-  }
-  ~ThreadPool() {
-    {
-      std::lock_guard lock(mutex_);
-      stop_ = true;
+    try {
+      for (unsigned w = 1; w < threads; ++w) workers_.emplace_back([this, w] { work(w); });
+    } catch (const std::system_error& e) {  // the system ran out of threads: undo, then say so
+      const std::size_t started = workers_.size() + 1;
+      stop();
+      throw Error(detail::concat("ThreadPool: could start only ", started, " of ", threads,
+                                 " threads (", e.what(), ")"));
     }
-    wake_.notify_all();
-    for (auto& t : workers_) t.join();
   }
+  ~ThreadPool() { stop(); }
   ThreadPool(const ThreadPool&) = delete;
   ThreadPool& operator=(const ThreadPool&) = delete;
 
@@ -46,24 +54,53 @@ class ThreadPool {
       return;
     }
     using Fn = std::remove_reference_t<F>;
+    // The loop is published by the generation's release increment (under the mutex, so that a
+    // sleeping worker cannot miss it).
+    task_ = const_cast<void*>(static_cast<const void*>(&f));
+    call_ = [](void* task, Index i, unsigned w) { invoke(*static_cast<Fn*>(task), i, w); };
+    n_ = n;
+    error_ = nullptr;
+    pending_.store(threads_ - 1, std::memory_order_relaxed);
     {
       std::lock_guard lock(mutex_);
-      task_ = const_cast<void*>(static_cast<const void*>(&f));
-      call_ = [](void* task, Index i, unsigned w) { invoke(*static_cast<Fn*>(task), i, w); };
-      n_ = n;
-      pending_ = threads_ - 1;
-      error_ = nullptr;
-      ++generation_;
+      generation_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
     run_share(0);
-    std::unique_lock lock(mutex_);
-    done_.wait(lock, [this] { return pending_ == 0; });
+    for (int i = 0; i < spins && pending_.load(std::memory_order_acquire) != 0; ++i) pause();
+    if (pending_.load(std::memory_order_acquire) != 0) {
+      std::unique_lock lock(mutex_);
+      done_.wait(lock, [this] { return pending_.load(std::memory_order_acquire) == 0; });
+    }
     task_ = nullptr;
     if (error_) std::rethrow_exception(error_);
   }
 
  private:
+  /// Spins of a thread waiting for a loop or its end before it blocks (a pause is a few
+  /// nanoseconds to tens of nanoseconds).
+  static constexpr int spins = 4000;
+
+  /// Ends the workers (the destructor, or a constructor that could not start them all).
+  void stop() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_.store(true, std::memory_order_relaxed);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    for (auto& t : workers_) t.join();
+    workers_.clear();
+  }
+
+  static void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#else
+    std::this_thread::yield();
+#endif
+  }
+
   template <class F>
   static void invoke(F& f, Index i, unsigned w) {
     if constexpr (std::is_invocable_v<F&, Index, unsigned>)
@@ -84,18 +121,24 @@ class ThreadPool {
   void work(unsigned w) {
     std::uint64_t seen = 0;
     for (;;) {
-      {
+      std::uint64_t g = generation_.load(std::memory_order_acquire);
+      for (int i = 0; i < spins && g == seen; ++i) {
+        pause();
+        g = generation_.load(std::memory_order_acquire);
+      }
+      if (g == seen) {
         std::unique_lock lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-        if (stop_) return;
-        seen = generation_;
+        wake_.wait(lock, [&] { return generation_.load(std::memory_order_acquire) != seen; });
+        g = generation_.load(std::memory_order_acquire);
       }
+      if (stop_.load(std::memory_order_relaxed)) return;
+      seen = g;
       run_share(w);
-      {
+      // The last one to finish tells the caller, under the mutex so that it cannot miss it.
+      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
         std::lock_guard lock(mutex_);
-        --pending_;
+        done_.notify_one();
       }
-      done_.notify_one();
     }
   }
 
@@ -106,10 +149,10 @@ class ThreadPool {
   void* task_ = nullptr;  // the loop body, called through call_
   void (*call_)(void*, Index, unsigned) = nullptr;
   Index n_ = 0;
-  unsigned pending_ = 0;
-  std::uint64_t generation_ = 0;
-  bool stop_ = false;
   std::exception_ptr error_;
+  std::atomic<std::uint64_t> generation_{0};  // one per loop (and one to stop)
+  std::atomic<unsigned> pending_{0};          // workers still in the current loop
+  std::atomic<bool> stop_{false};
 };
 
 }  // namespace hyperx

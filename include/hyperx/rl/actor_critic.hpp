@@ -169,10 +169,11 @@ class ActorCritic {
 
   /// Updates each normalised input's running statistics from a batch (the reference does this
   /// with each rollout before the PPO update; torch's unbiased batch variance).
-  void update_normalisers(const PolicyInput<Scalar>& batch) {
+  /// With a communicator, from the batches of all its processes (RunningMeanStd::update).
+  void update_normalisers(const PolicyInput<Scalar>& batch, Communicator* comm = nullptr) {
     for (std::size_t i = 0; i < 4; ++i)
       if (specs()[i]->dim > 0 && specs()[i]->normalise)
-        rms_[i]->update(input(batch, i), RunningMeanStd::BatchVariance::Sample);
+        rms_[i]->update(input(batch, i), RunningMeanStd::BatchVariance::Sample, comm);
   }
 
   /// Values (1 x n) and distribution parameters (A x n) of the inputs.

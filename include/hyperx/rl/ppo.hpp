@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 #include <type_traits>
 #include <utility>
 #include <vector>
 
+#include "hyperx/core/communicator.hpp"
 #include "hyperx/core/thread_pool.hpp"
 #include "hyperx/nn/loss.hpp"
 #include "hyperx/optim/adam.hpp"
@@ -180,7 +182,7 @@ class Ppo {
     const Scalar stddev =
         n > 1 ? std::sqrt((adv.array() - mean).square().sum() / Scalar(n - 1)) : Scalar(0);
     adv = ((adv.array() - mean) / (stddev + Scalar(1e-5))).matrix();
-    policy_.update_normalisers(inputs);
+    policy_.update_normalisers(inputs, comm_);
     // The whole rollout and the minibatches have their own caches: each keeps its size.
     policy_.evaluate(inputs, storage.actions, w.rollout_cache, w.rollout_eval);
     const RowVector<Scalar>& old_log_probs = w.old_log_probs = w.rollout_eval.log_probs;
@@ -241,6 +243,8 @@ class Ppo {
         });
         arena.zero_grad();
         for (Index sh = 0; sh < S; ++sh) arena.grads() += w.shards[std::size_t(sh)].grads;
+        // Data-parallel: the mean gradient of all processes' minibatches.
+        if (comm_) comm_->average(std::span<Scalar>(arena.grads().data(), std::size_t(arena.size())));
         if constexpr (trains_encoder) {
           w.dinput.latent.resize(w.shards[0].dinput.latent.rows(), m);
           for (Index sh = 0; sh < S; ++sh) {
@@ -268,10 +272,15 @@ class Ppo {
   /// The minibatch shards run on `pool` (null: on the calling thread); the result is the same
   /// either way. The pool must outlive its use here.
   void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
+  /// Data-parallel training: the policy's gradients are averaged over `comm`'s processes
+  /// before clipping, and the input normalisers see every process's rollout (null: alone).
+  void set_communicator(Communicator* comm) { comm_ = comm; }
 
   /// A minibatch is cut into at most max_shards shards of at least min_shard_columns columns
-  /// (fewer for a smaller minibatch): fixed by its size, never by the number of threads.
-  static constexpr Index max_shards = 8, min_shard_columns = 32;
+  /// (fewer for a smaller minibatch): fixed by its size, never by the number of threads. Each
+  /// shard zeroes and adds a gradient buffer of the whole policy, so a few wide shards beat
+  /// many narrow ones (4: even on 1, 2 and 4 threads).
+  static constexpr Index max_shards = 4, min_shard_columns = 64;
 
   /// Saves or restores the optimiser (with its annealed learning rate) and the update count;
   /// the policy is saved on its own (see core/archive.hpp).
@@ -332,6 +341,7 @@ class Ppo {
   optim::LinearSchedule schedule_;
   long long updates_ = 0;
   ThreadPool* pool_ = nullptr;
+  Communicator* comm_ = nullptr;
   Workspace w_;
 };
 

@@ -11,8 +11,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
+#include "hyperx/core/communicator.hpp"
 #include "hyperx/nn/parameter_arena.hpp"
 #include "hyperx/optim/adam.hpp"
 #include "hyperx/optim/clip_grad_norm.hpp"
@@ -145,6 +147,7 @@ class Rl2 {
   /// encoder_max_grad_norm and steps its optimizer.
   void backward_rollout(const std::vector<Index>& cols, const Matrix<Scalar>& dlatent) {
     rollout_gradient(cols, dlatent);
+    if (comm_) comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
     last_grad_norm_ = double(optim::clip_grad_norm(arena_->grads(), config_.encoder_max_grad_norm));
     optimizer_->step(arena_->values(), arena_->grads());
   }
@@ -171,6 +174,10 @@ class Rl2 {
     arena_->zero_grad();
     encoder_.backward_rollout(dmean, dlogvar, cache_);
   }
+
+  /// Data-parallel training: the core's gradient is averaged over `comm`'s processes before
+  /// its clip (null: this process alone).
+  void set_communicator(Communicator* comm) { comm_ = comm; }
 
   /// The core's gradient norm before clipping, at the last backward_rollout.
   [[nodiscard]] double last_grad_norm() const { return last_grad_norm_; }
@@ -213,6 +220,7 @@ class Rl2 {
   Matrix<Scalar> dmean_, dlogvar_;
   Belief lat_;
   double last_grad_norm_ = 0;
+  Communicator* comm_ = nullptr;
 };
 
 }  // namespace hyperx::rl2

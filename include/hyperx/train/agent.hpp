@@ -45,13 +45,54 @@ double last_rnd_loss(B& b) {
 
 }  // namespace train
 
-/// Options of an agent that do not change its results.
+/// How an agent runs: on how many threads (never a change of its results), and as one of how
+/// many processes of a data-parallel run.
 struct AgentOptions {
   /// Threads of one iteration: the environments' steps, PPO's minibatch shards and the decoder
   /// grid of the VAE update (fixed shards added in a fixed order: the results do not depend on
   /// the number).
   unsigned threads = 1;
+  /// The processes of a data-parallel run (null: this process alone). Each process steps its
+  /// own environments with its own streams of the seed (rank 0 the same as a process alone),
+  /// the gradients of the policy, the belief model and the novelty predictors are averaged
+  /// over the processes before every optimiser step, the policy's and the predictors' input
+  /// statistics merge every process's data, and the parameters stay identical on every process
+  /// (checked every check_interval iterations). frames() counts the frames of all processes.
+  /// Must outlive the agent.
+  Communicator* communicator = nullptr;
+  /// Iterations between two checks that every process holds the same parameters.
+  Index check_interval = 10;
 };
+
+namespace train {
+
+/// 64-bit FNV-1a of the bytes of `values`: the parameters compared across processes.
+template <class Scalar>
+std::uint64_t checksum(const Vector<Scalar>& values, std::uint64_t h = 1469598103934665603ull) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(values.data());
+  for (std::size_t i = 0; i < std::size_t(values.size()) * sizeof(Scalar); ++i) {
+    h ^= bytes[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+/// Gives every novelty bonus inside a composed bonus the communicator (bonus::Normalised,
+/// Annealed and Sum expose their parts; a novelty bonus its random prior functions).
+template <class B>
+void share_bonus(B& b, Communicator* comm) {
+  if constexpr (requires { b.rnd().set_communicator(comm); }) {
+    b.rnd().set_communicator(comm);
+  } else if constexpr (requires { b.inner(); }) {
+    share_bonus(b.inner(), comm);
+  } else if constexpr (requires { B::size; }) {
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+      (share_bonus(b.template part<I>(), comm), ...);
+    }(std::make_index_sequence<B::size>{});
+  }
+}
+
+}  // namespace train
 
 /// Agent<Encoder, BonusModel, Optimizer, Env>: trains a policy pi(a | s, b) on the hyper-state
 /// (state s, belief b) with PPO, the belief model on the trajectories it collects, and adds
@@ -86,11 +127,11 @@ class Agent {
   /// it) and `seed`; `prototype` is the environment copied into every process.
   Agent(train::AgentConfig config, std::uint64_t seed, Env prototype = Env{},
         AgentOptions options = {})
-      : config_(prepare(std::move(config), prototype)),
+      : config_(prepare(std::move(config), prototype, processes_of(options))),
         seed_(seed),
         options_(options),
         prototype_(std::move(prototype)),
-        venv_(prototype_, config_.run.num_processes, Rng(seed).stream(3)(),
+        venv_(prototype_, config_.run.num_processes, data_stream(seed, 3, options)(),
               env_options(options, config_.run.max_rollouts_per_task)),
         vae_(config_.vae, config_.run.num_processes, venv_.horizon(), Rng(seed).stream(1)()),
         init_rng_(Rng(seed).stream(0)),
@@ -104,12 +145,21 @@ class Agent {
                 .belief_dim = belief_size(config_),
                 .num_envs = config_.run.num_processes},
                Rng(seed).stream(2)()),
-        act_rng_(Rng(seed).stream(4)),
-        update_rng_(Rng(seed).stream(5)) {
+        act_rng_(data_stream(seed, 4, options)),
+        update_rng_(data_stream(seed, 5, options)) {
     // One pool for the iteration's parallel work: environments, PPO shards, the decoder grid.
     ppo_.set_thread_pool(&venv_.pool());
     if constexpr (requires(ThreadPool* p) { vae_.set_thread_pool(p); })
       vae_.set_thread_pool(&venv_.pool());
+    if (Communicator* comm = options_.communicator) {
+      // Data-parallel: shared gradients and statistics; the belief model samples its own
+      // batches and noise on each process.
+      ppo_.set_communicator(comm);
+      if constexpr (requires { vae_.set_communicator(comm); }) vae_.set_communicator(comm);
+      if constexpr (requires { vae_.rng(); })
+        if (comm->rank() > 0) vae_.rng() = vae_.rng().stream(std::uint64_t(comm->rank()));
+      train::share_bonus(bonus_, comm);
+    }
     obs_ = venv_.reset();
     tasks_ = venv_.tasks();
     belief_ = prior_of(venv_, config_.run.num_processes);
@@ -121,6 +171,9 @@ class Agent {
   Agent& operator=(const Agent&) = delete;
 
   [[nodiscard]] const train::AgentConfig& config() const { return config_; }
+  /// The processes of a data-parallel run (1 alone) and this one's rank.
+  [[nodiscard]] int processes() const { return processes_of(options_); }
+  [[nodiscard]] int rank() const { return options_.communicator ? options_.communicator->rank() : 0; }
   [[nodiscard]] std::uint64_t seed() const { return seed_; }
   [[nodiscard]] double frames() const { return frames_; }
   [[nodiscard]] Index iteration() const { return iteration_; }
@@ -143,7 +196,8 @@ class Agent {
     bool stop = false;
     while (!done() && !stop) {
       const train::IterationStats& stats = iterate();
-      if (iteration_ % config_.run.eval_interval == 0 || done()) {
+      // Every process holds the same policy: the first one evaluates it.
+      if (rank() == 0 && (iteration_ % config_.run.eval_interval == 0 || done())) {
         // Every task is recorded so the strategy metrics see all of them.
         train::EvalReport report =
             evaluate(config_.run.eval_tasks, eval_seed(), config_.run.eval_tasks);
@@ -250,7 +304,7 @@ class Agent {
       storage_.insert(in_, a.actions, a.log_probs, a.values, ro.reward, ro.reward_normalised,
                       ro.mask, ro.bad_mask);
       if (policy_.config().state.dim > 0) storage_.set_next_states(next);
-      frames_ += double(N);
+      frames_ += double(N * processes());
     }
     st.reward_raw = reward_sum / double(N * T);
     st.reward_normalised = normalised_sum / double(N * T);
@@ -281,6 +335,9 @@ class Agent {
     st.iteration = iteration_;
     st.frames = frames_;
     elapsed_ += st.times.total();
+    if (options_.communicator &&
+        (iteration_ % options_.check_interval == 0 || done()))
+      check_same_parameters();
     return st;
   }
 
@@ -348,6 +405,14 @@ class Agent {
   /// needs to continue bit-exactly.
   template <class Archive>
   void serialize(Archive& ar) {
+    if (processes() > 1) {
+      // Each process saves its own state; a checkpoint fits only the same rank of as many.
+      auto k = std::int64_t(processes()), r = std::int64_t(rank());
+      ar("processes", k);
+      ar("rank", r);
+      detail::require(k == processes() && r == rank(), "checkpoint of rank ", r, " of ", k,
+                      " processes; this is rank ", rank(), " of ", processes());
+    }
     ar("frames", frames_);
     ar("iteration", iteration_);
     ar("elapsed", elapsed_);
@@ -375,8 +440,28 @@ class Agent {
     return std::chrono::duration<double>(b - a).count();
   }
 
+  static int processes_of(const AgentOptions& o) {
+    return o.communicator ? o.communicator->size() : 1;
+  }
+  /// Stream k of the seed where it draws data (environments, actions, minibatches): its own
+  /// per process of a data-parallel run, rank 0's the same as a process alone's.
+  static Rng data_stream(std::uint64_t seed, std::uint64_t k, const AgentOptions& o) {
+    const Rng r = Rng(seed).stream(k);
+    const int rank = o.communicator ? o.communicator->rank() : 0;
+    return rank == 0 ? r : r.stream(std::uint64_t(rank));
+  }
+
+  /// Every process must hold the same parameters; throws naming the iteration where not.
+  void check_same_parameters() {
+    std::uint64_t h = train::checksum(policy_.parameters().values());
+    if constexpr (requires { vae_.parameters().values(); })
+      h = train::checksum(vae_.parameters().values(), h);
+    options_.communicator->check_same(
+        h, "the parameters after iteration " + std::to_string(iteration_));
+  }
+
   /// Fills the sizes that come from the environment and ties the shared fields together.
-  static train::AgentConfig prepare(train::AgentConfig c, const Env& e) {
+  static train::AgentConfig prepare(train::AgentConfig c, const Env& e, int processes) {
     c.validate();
     detail::require(!(c.policy.norm_actions_pre_sampling && c.policy.norm_actions_post_sampling),
                     "norm_actions_pre_sampling and norm_actions_post_sampling: choose one");
@@ -399,7 +484,7 @@ class Agent {
     c.vae.encoder_max_grad_norm = c.ppo.max_grad_norm;
     c.bonus.gamma = c.policy.policy_gamma;
     c.bonus.num_frames = c.run.num_frames;
-    const double per_iteration = double(c.run.num_processes * c.run.policy_num_steps);
+    const double per_iteration = double(c.run.num_processes * c.run.policy_num_steps) * processes;
     c.ppo.total_updates = std::max<long long>(1, (long long)(c.run.num_frames / per_iteration));
     return c;
   }

@@ -4,7 +4,9 @@
 
 #include <memory>
 #include <optional>
+#include <span>
 
+#include "hyperx/core/communicator.hpp"
 #include "hyperx/nn/gaussian.hpp"
 #include "hyperx/optim/adam.hpp"
 #include "hyperx/vae/decoders.hpp"
@@ -239,11 +241,17 @@ class VariBad {
   /// the buffer; returns the loss terms of that batch.
   ElboLosses update() {
     buffer_.sample(config_.vae_batch_num_trajs, rng_, work_.batch);
+    if (comm_ && config_.normalise_rew_targets) {  // the same reward targets on every process
+      double m = std::max(max_rew_, double(work_.batch.rewards.cwiseAbs().maxCoeff()));
+      comm_->max(std::span<double>(&m, 1));
+      max_rew_ = m;
+    }
     arena_->zero_grad();
     const ElboLosses losses = elbo(work_.batch, true);
     detail::require(std::isfinite(losses.total), "VariBad::update: the ELBO loss is not finite (",
                     losses.total, "; reward ", losses.reward, ", state ", losses.state, ", task ",
                     losses.task, ", kl ", losses.kl, ")");
+    if (comm_) comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
     adam_->step(arena_->values(), arena_->grads());
     return losses;
   }
@@ -252,6 +260,10 @@ class VariBad {
   /// (null: on the calling thread); the result is the same either way. The pool must outlive
   /// its use here.
   void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
+  /// Data-parallel training: each update's gradient is averaged over `comm`'s processes (each
+  /// samples its batch from its own buffer), and the reward targets' scale is the largest
+  /// reward any process has seen. Null: this process alone.
+  void set_communicator(Communicator* comm) { comm_ = comm; }
 
   /// The HyperX error bonus: for each column j, the reconstruction loss of transition j
   /// (s_j, a_j, r_j', s_j') under a sample of the posterior that has just seen it (belief j),
@@ -382,6 +394,7 @@ class VariBad {
   TrajectoryBuffer<Scalar> buffer_;
   double max_rew_ = 1.0;  ///< largest |reward| seen, for normalise_rew_targets
   ThreadPool* pool_ = nullptr;
+  Communicator* comm_ = nullptr;
   Workspace work_;
   Replay replay_, running_;
   Scoring scoring_;
