@@ -43,7 +43,14 @@ void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)
 
 }  // namespace hyperx::bench
 
-// One function per (preset, method): the benchmark names are the report's row names.
+// One function per (preset, method): the benchmark names are the report's row names; the rates
+// (frames/s) are per second of wall time (UseRealTime), which counts the other threads' work.
 #define HYPERX_TRAINING_BENCHMARK(name, agent, preset)                                       \
   void name(benchmark::State& state) { hyperx::bench::training_loop<agent>(state, preset); } \
-  BENCHMARK(name)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(3.0)
+  BENCHMARK(name)                                                                            \
+      ->ArgName("threads")                                                                   \
+      ->Arg(1)                                                                               \
+      ->Arg(2)                                                                               \
+      ->Unit(benchmark::kMillisecond)                                                        \
+      ->MinTime(3.0)                                                                         \
+      ->UseRealTime()

@@ -232,7 +232,8 @@ int main(int argc, char** argv) {
       o.dir = out.empty() ? fs::path("runs") / (env + "_" + method + "_s" + std::to_string(seed))
                           : fs::path(out);
       // Rank 0 alone looks at and clears the folder (the others would race its config.json).
-      if (o.rank() == 0 && (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint"))) {
+      if (o.rank() == 0 &&
+          (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint"))) {
         detail::require(overwrite, "'", o.dir.string(),
                         "' already holds a run; continue it with --resume ", o.dir.string(),
                         ", or pass --overwrite to start again");

@@ -317,9 +317,10 @@ int train_agent(const Options& o) {
     train::load_checkpoint(agent, checkpoint_dir);
     if (lead) note_resumed(dir);
     if (lead)
-      std::printf("hyperx-train: resuming %s on %s (seed %llu) in %s at iteration %ld, %.0f frames\n",
-                o.method.c_str(), o.env.c_str(), static_cast<unsigned long long>(o.seed),
-                dir.c_str(), long(agent.iteration()), agent.frames());
+      std::printf(
+          "hyperx-train: resuming %s on %s (seed %llu) in %s at iteration %ld, %.0f frames\n",
+          o.method.c_str(), o.env.c_str(), static_cast<unsigned long long>(o.seed), dir.c_str(),
+          long(agent.iteration()), agent.frames());
   } else if (lead) {
     write_run(o, train::to_json(agent.config()));
     std::printf(
@@ -396,9 +397,9 @@ template <class Agent>
 int evaluate_agent(const Options& o) {
   using clock = std::chrono::steady_clock;
   LoneRank lone(o.run_processes);
-  Agent agent(o.config, o.seed, typename Agent::env_type{},
-              AgentOptions{.threads = o.threads,
-                           .communicator = o.run_processes > 1 ? &lone : nullptr});
+  Agent agent(
+      o.config, o.seed, typename Agent::env_type{},
+      AgentOptions{.threads = o.threads, .communicator = o.run_processes > 1 ? &lone : nullptr});
   train::load_checkpoint(agent, o.dir / "checkpoint");
   detail::require(o.eval_tasks > 0, "--tasks: expected a positive number, got ", o.eval_tasks);
   const Index record = o.render ? std::min<Index>(8, o.eval_tasks) : 0;

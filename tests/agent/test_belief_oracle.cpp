@@ -144,16 +144,16 @@ TEST(BeliefOracleAgent, NoMethodAllocatesInTheSteadyState) {
                   sized("sparse_cheetah_dir", "varibad", 200), n, 3, 2),
               none)
         << "cheetah varibad";
-    EXPECT_EQ(
-        steady_state_allocations<Oracle>(sized("sparse_cheetah_dir", "belief_oracle", 200), n, 3, 2),
-        none)
+    EXPECT_EQ(steady_state_allocations<Oracle>(sized("sparse_cheetah_dir", "belief_oracle", 200), n,
+                                               3, 2),
+              none)
         << "cheetah belief_oracle";
     EXPECT_EQ(steady_state_allocations<OracleNoBonus>(
                   sized("sparse_cheetah_dir", "belief_oracle_no_bonus", 200), n, 3, 2),
               none)
         << "cheetah belief_oracle_no_bonus";
-    EXPECT_EQ(steady_state_allocations<HyperXAgent<Ant>>(sized("sparse_ant_goal", "hyperx", 200),
-                                                         n, 7, 2),
+    EXPECT_EQ(steady_state_allocations<HyperXAgent<Ant>>(sized("sparse_ant_goal", "hyperx", 200), n,
+                                                         7, 2),
               none)
         << "ant hyperx";
     EXPECT_EQ(steady_state_allocations<VariBadAgent<Ant>>(sized("sparse_ant_goal", "varibad", 200),

@@ -39,9 +39,9 @@ TEST_P(NoAllocation, TreasureMountainEveryMethod) {
   EXPECT_EQ(steady_state_allocations<ErrorOnlyAgent<Env>>(tm(), n), none) << "hyperx_error_only";
   EXPECT_EQ(steady_state_allocations<VariBadStateNoveltyAgent<Env>>(tm(), n), none)
       << "varibad_state_novelty";
-  EXPECT_EQ(steady_state_allocations<Rl2Agent<Env>>(presets::by_name("treasure_mountain", "rl2"),
-                                                    n),
-            none)
+  EXPECT_EQ(
+      steady_state_allocations<Rl2Agent<Env>>(presets::by_name("treasure_mountain", "rl2"), n),
+      none)
       << "rl2";
   EXPECT_EQ(steady_state_allocations<HumplikAgent<Env>>(
                 presets::by_name("treasure_mountain", "humplik"), n),

@@ -126,8 +126,7 @@ class RndEnsemble {
     out = w.mean;
     if (ensemble_size() > 1 && config_.rpf_beta > 0)
       out += Scalar(config_.rpf_beta) *
-             ((e.rowwise() - w.mean).array().square().colwise().sum() /
-              Scalar(ensemble_size() - 1))
+             ((e.rowwise() - w.mean).array().square().colwise().sum() / Scalar(ensemble_size() - 1))
                  .matrix();
     out = (out.array() - Scalar(config_.rpf_aleatoric_noise)).max(Scalar(0)).matrix();
   }

@@ -88,8 +88,8 @@ class MpiCommunicator final : public Communicator {
                      "MPI_Allgather (check)");
     }
     for (int k = 0; k < size_; ++k)
-      detail::require(all_[std::size_t(k)] == all_[0], what, " differ between processes: rank ",
-                      k, " has ", all_[std::size_t(k)], ", rank 0 has ", all_[0],
+      detail::require(all_[std::size_t(k)] == all_[0], what, " differ between processes: rank ", k,
+                      " has ", all_[std::size_t(k)], ", rank 0 has ", all_[0],
                       " (the processes no longer train the same model)");
   }
 
@@ -99,13 +99,11 @@ class MpiCommunicator final : public Communicator {
  private:
   /// Counts the bytes and the time of one collective call.
   struct Timer {
-    Timer(MpiCommunicator& c, std::uint64_t bytes)
-        : c_(c), t0_(std::chrono::steady_clock::now()) {
+    Timer(MpiCommunicator& c, std::uint64_t bytes) : c_(c), t0_(std::chrono::steady_clock::now()) {
       c_.bytes_ += bytes;
     }
     ~Timer() {
-      c_.seconds_ +=
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+      c_.seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     }
     MpiCommunicator& c_;
     std::chrono::steady_clock::time_point t0_;

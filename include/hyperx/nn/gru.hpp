@@ -24,14 +24,14 @@ template <class Scalar>
 struct GruCache {
   Index steps = 0;
   Index batch = 0;
-  Matrix<Scalar> x;         ///< I x TB, the input sequence
-  RowVector<Scalar> masks;  ///< 1 x TB reset masks, or empty
-  Matrix<Scalar> h_prev;    ///< H x TB, the state each step started from (after its reset mask)
-  Matrix<Scalar> r, z, n;   ///< H x TB, gate values
-  Matrix<Scalar> hn;        ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
-  Matrix<Scalar> dgi;       ///< 3H x TB scratch: gradient of the input-side pre-activations
-  Matrix<Scalar> dgh;       ///< 3H x TB scratch: gradient of the hidden-side pre-activations
-  Matrix<Scalar> gh;        ///< 3H x B scratch: one step's hidden-side projection
+  Matrix<Scalar> x;           ///< I x TB, the input sequence
+  RowVector<Scalar> masks;    ///< 1 x TB reset masks, or empty
+  Matrix<Scalar> h_prev;      ///< H x TB, the state each step started from (after its reset mask)
+  Matrix<Scalar> r, z, n;     ///< H x TB, gate values
+  Matrix<Scalar> hn;          ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
+  Matrix<Scalar> dgi;         ///< 3H x TB scratch: gradient of the input-side pre-activations
+  Matrix<Scalar> dgh;         ///< 3H x TB scratch: gradient of the hidden-side pre-activations
+  Matrix<Scalar> gh;          ///< 3H x B scratch: one step's hidden-side projection
   Matrix<Scalar> dh, dcarry;  ///< H x B scratch of backward
 };
 

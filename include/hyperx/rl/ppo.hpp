@@ -244,7 +244,8 @@ class Ppo {
         arena.zero_grad();
         for (Index sh = 0; sh < S; ++sh) arena.grads() += w.shards[std::size_t(sh)].grads;
         // Data-parallel: the mean gradient of all processes' minibatches.
-        if (comm_) comm_->average(std::span<Scalar>(arena.grads().data(), std::size_t(arena.size())));
+        if (comm_)
+          comm_->average(std::span<Scalar>(arena.grads().data(), std::size_t(arena.size())));
         if constexpr (trains_encoder) {
           w.dinput.latent.resize(w.shards[0].dinput.latent.rows(), m);
           for (Index sh = 0; sh < S; ++sh) {

@@ -147,7 +147,8 @@ class Rl2 {
   /// encoder_max_grad_norm and steps its optimizer.
   void backward_rollout(const std::vector<Index>& cols, const Matrix<Scalar>& dlatent) {
     rollout_gradient(cols, dlatent);
-    if (comm_) comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
+    if (comm_)
+      comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
     last_grad_norm_ = double(optim::clip_grad_norm(arena_->grads(), config_.encoder_max_grad_norm));
     optimizer_->step(arena_->values(), arena_->grads());
   }

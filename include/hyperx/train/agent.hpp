@@ -88,7 +88,8 @@ void share_bonus(B& b, Communicator* comm) {
   } else if constexpr (requires { B::size; }) {
     [&]<std::size_t... I>(std::index_sequence<I...>) {
       (share_bonus(b.template part<I>(), comm), ...);
-    }(std::make_index_sequence<B::size>{});
+    }
+    (std::make_index_sequence<B::size>{});
   }
 }
 
@@ -149,7 +150,7 @@ class Agent {
         update_rng_(data_stream(seed, 5, options)) {
     // One pool for the iteration's parallel work: environments, PPO shards, the decoder grid.
     ppo_.set_thread_pool(&venv_.pool());
-    if constexpr (requires(ThreadPool* p) { vae_.set_thread_pool(p); })
+    if constexpr (requires(ThreadPool * p) { vae_.set_thread_pool(p); })
       vae_.set_thread_pool(&venv_.pool());
     if (Communicator* comm = options_.communicator) {
       // Data-parallel: shared gradients and statistics; the belief model samples its own
@@ -173,7 +174,9 @@ class Agent {
   [[nodiscard]] const train::AgentConfig& config() const { return config_; }
   /// The processes of a data-parallel run (1 alone) and this one's rank.
   [[nodiscard]] int processes() const { return processes_of(options_); }
-  [[nodiscard]] int rank() const { return options_.communicator ? options_.communicator->rank() : 0; }
+  [[nodiscard]] int rank() const {
+    return options_.communicator ? options_.communicator->rank() : 0;
+  }
   [[nodiscard]] std::uint64_t seed() const { return seed_; }
   [[nodiscard]] double frames() const { return frames_; }
   [[nodiscard]] Index iteration() const { return iteration_; }
@@ -335,8 +338,7 @@ class Agent {
     st.iteration = iteration_;
     st.frames = frames_;
     elapsed_ += st.times.total();
-    if (options_.communicator &&
-        (iteration_ % options_.check_interval == 0 || done()))
+    if (options_.communicator && (iteration_ % options_.check_interval == 0 || done()))
       check_same_parameters();
     return st;
   }
@@ -637,7 +639,7 @@ class Agent {
   train::AgentConfig config_;
   std::uint64_t seed_;
   AgentOptions options_;
-  train::IterationStats stats_;           ///< of the last iteration
+  train::IterationStats stats_;            ///< of the last iteration
   bonus::BonusValue<Scalar> bonus_value_;  ///< of the last rollout
   RowVector<Scalar> rewards_;              ///< the rewards PPO sees (with the bonus)
   Env prototype_;

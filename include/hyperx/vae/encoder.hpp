@@ -33,7 +33,7 @@ struct EncoderCache {
   // Scratch of encode and backward, kept so that a steady-state update allocates nothing.
   Matrix<Scalar> h0, hs, dhs, dhead, dtmp, dh, dx, demb, da, ds, dr;
   RowVector<Scalar> masks;  ///< encode_rollout: the GRU's reset masks
-  Belief<Scalar> all;  ///< encode_running: the beliefs of every step
+  Belief<Scalar> all;       ///< encode_running: the beliefs of every step
 };
 
 template <class Scalar>

@@ -21,9 +21,9 @@ namespace hyperx::vae {
 /// results added in shard order, so the sum is the same for any number of threads.
 template <class Scalar>
 struct DecodePairs {
-  std::vector<Index> z;        ///< column of the latent sample
-  std::vector<Index> e;        ///< column of the embedded transition (and of its target)
-  std::vector<Scalar> weight;  ///< weight of the pair's loss in the total
+  std::vector<Index> z;            ///< column of the latent sample
+  std::vector<Index> e;            ///< column of the embedded transition (and of its target)
+  std::vector<Scalar> weight;      ///< weight of the pair's loss in the total
   std::vector<Index> shard_begin;  ///< first pair of each shard (empty: one shard of all pairs)
 
   [[nodiscard]] Index size() const { return static_cast<Index>(z.size()); }

@@ -251,7 +251,8 @@ class VariBad {
     detail::require(std::isfinite(losses.total), "VariBad::update: the ELBO loss is not finite (",
                     losses.total, "; reward ", losses.reward, ", state ", losses.state, ", task ",
                     losses.task, ", kl ", losses.kl, ")");
-    if (comm_) comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
+    if (comm_)
+      comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
     adam_->step(arena_->values(), arena_->grads());
     return losses;
   }
