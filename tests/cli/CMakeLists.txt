@@ -29,5 +29,5 @@ endif()
 # Two processes with mpirun, where MPI was found (HYPERX_HAVE_MPI).
 if(HYPERX_HAVE_MPI)
   hyperx_cli_test(cli_mpi mpi)
-  set_tests_properties(cli_mpi PROPERTIES TIMEOUT 180)
+  set_tests_properties(cli_mpi PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
 endif()

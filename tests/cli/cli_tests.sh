@@ -214,6 +214,12 @@ mpi)
   [[ -n $MPIRUN ]] || fail "no mpirun given"
   export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
   MPI=("$MPIRUN" -np 2 --oversubscribe)
+  # Where this machine cannot start two MPI processes at all, the test is skipped (CTest's
+  # SKIP_RETURN_CODE), never passed: that is the MPI installation, not hyperx-train.
+  if ! probe=$("${MPI[@]}" true 2>&1); then
+    echo "SKIP: '${MPI[*]} true' fails here: $probe"
+    exit 77
+  fi
   A=$WORK/mpiA
   B=$WORK/mpiB
   rm -rf "$A" "$B"
