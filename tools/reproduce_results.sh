@@ -71,32 +71,6 @@ runs() {
   done
 }
 
-one() {
-  local env=$1 method=$2 frames=$3 seed=$4 set=${5:-}
-  local dir="$ROOT/${env}_${method}_s${seed}" extra=()
-  if [ -n "$set" ]; then
-    dir="$ROOT/${env}_${method}_${set//=/}_s${seed}"
-    extra=(--set "$set")
-  fi
-  if [ -f "$dir/finished" ]; then echo "skip $dir (finished)"; return 0; fi
-  mkdir -p "$ROOT"
-  local status=0
-  if [ -f "$dir/checkpoint/agent.bin" ]; then
-    echo "resume $dir"
-    "$TRAIN" --resume "$dir" >> "$dir.log" 2>&1 || status=$?
-  else
-    echo "start $dir ($frames frames)"
-    "$TRAIN" --env "$env" --method "$method" --frames "$frames" --seed "$seed" --out "$dir" \
-      "${extra[@]}" --overwrite > "$dir.log" 2>&1 || status=$?
-  fi
-  # A stopped or failed run keeps its checkpoint and is resumed by the next call.
-  if [ "$status" -ne 0 ]; then echo "stopped $dir (exit $status; see $dir.log)"; return 0; fi
-  touch "$dir/finished"
-  echo "done $dir: $(grep 'frames/s' "$dir.log" | tail -1)"
-}
-export -f one
-export TRAIN ROOT
-
 # Keeps the lines whose <env>_<method> is in ONLY (all lines when ONLY is empty).
 selected() {
   if [ -z "$ONLY" ]; then cat; return; fi
@@ -108,4 +82,6 @@ selected() {
   done
 }
 
-runs | selected | xargs -P "$JOBS" -L 1 bash -c 'one "$@"' _
+# tools/sweep.sh runs the table: JOBS at a time, finished runs skipped, stopped ones resumed (and,
+# with ARRAY_INDEX/ARRAY_SIZE or a SLURM job array, this machine's share of it).
+runs | selected | TRAIN=$TRAIN ROOT=$ROOT JOBS=$JOBS tools/sweep.sh

@@ -3,7 +3,8 @@
 # examples/CMakeLists.txt).
 #
 #   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
-#                kill_resume|baselines|bad_input|list|results|mujoco|mpi <hyperx-results> [mpirun]
+#                kill_resume|baselines|bad_input|list|results|mujoco|mpi|sweep <hyperx-results>
+#                [mpirun]
 set -euo pipefail
 
 TRAIN=$1
@@ -270,6 +271,39 @@ mpi)
     --set "${TINY[@]}" --out "$D" >"$WORK/mpiD.log" 2>&1 || fail "run D failed"
   diff <(without_wall_time "$C/metrics.csv") <(without_wall_time "$D/metrics.csv") ||
     fail "mpirun -np 1 trained differently from a single process"
+  echo "PASS"
+  ;;
+sweep)
+  # tools/sweep.sh: a table of runs, JOBS at a time, a job array's share, finished runs skipped.
+  SWEEP=$(cd "$(dirname "$0")/../.." && pwd)/tools/sweep.sh
+  S=$WORK/sweep
+  rm -rf "$S"
+  mkdir -p "$WORK"
+  SMALLEST="num_processes=4 policy_num_steps=50 precollect_len=0 eval_tasks=2"
+  {
+    echo "# env method frames seed [key=value ...]"
+    echo "treasure_mountain hyperx 400 1 $SMALLEST"
+    echo "treasure_mountain varibad 400 1 $SMALLEST"
+    echo ""
+    echo "treasure_mountain hyperx 400 2 $SMALLEST   # a second seed"
+  } >"$WORK/table.txt"
+  name() { echo "$S/treasure_mountain_$1_num_processes4_policy_num_steps50_precollect_len0_eval_tasks2_s$2"; }
+  # Element 1 of an array of 2 takes the second line only.
+  TRAIN=$TRAIN ROOT=$S JOBS=2 ARRAY_INDEX=1 ARRAY_SIZE=2 "$SWEEP" "$WORK/table.txt" >"$WORK/sweep1.log"
+  [[ -f $(name varibad 1)/finished ]] || fail "array element 1 did not run line 1: $(cat "$WORK/sweep1.log")"
+  [[ ! -e $(name hyperx 1) && ! -e $(name hyperx 2) ]] || fail "array element 1 ran another element's lines"
+  # The whole table: the finished run is skipped, the two others run side by side.
+  TRAIN=$TRAIN ROOT=$S JOBS=2 "$SWEEP" <"$WORK/table.txt" >"$WORK/sweep2.log"
+  grep -q "skip $(name varibad 1) (finished)" "$WORK/sweep2.log" || fail "the finished run was not skipped"
+  for seed in 1 2; do
+    [[ -f $(name hyperx $seed)/finished && -s $(name hyperx $seed)/metrics.csv ]] ||
+      fail "run hyperx $seed did not finish: $(cat "$WORK/sweep2.log")"
+  done
+  grep -q '"seed": 2' "$(name hyperx 2)/config.json" || fail "seed 2 ran with another seed"
+  echo "treasure_mountain hyperx 400" >"$WORK/bad_table.txt"
+  expect_error 2 "bad line 'treasure_mountain hyperx 400'" env TRAIN="$TRAIN" ROOT="$S" "$SWEEP" "$WORK/bad_table.txt"
+  expect_error 2 "ARRAY_INDEX: expected a number in \[0, 2\), got '2'" env TRAIN="$TRAIN" ROOT="$S" \
+    ARRAY_INDEX=2 ARRAY_SIZE=2 "$SWEEP" "$WORK/table.txt"
   echo "PASS"
   ;;
 bad_input)
