@@ -240,6 +240,8 @@ mpi)
   [[ $(wc -l <"$A/iterations.jsonl") == $((FRAMES / 400)) ]] || fail "iterations.jsonl: expected $((FRAMES / 400)) lines"
   cmp -s "$A/checkpoint/agent.bin" "$A/checkpoint/rank1/agent.bin" &&
     fail "both ranks saved the same state (their environments should differ)"
+  "$EVAL" --run "$A" --tasks 2 >"$WORK/mpiA.eval.log" ||
+    fail "hyperx-eval of the 2-process run failed: $(cat "$WORK/mpiA.eval.log")"
 
   # B: the same run, stopped by SIGTERM to both ranks once it has a metrics row, then resumed.
   "${MPI[@]}" "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
