@@ -6,6 +6,7 @@ option(HYPERX_BUILD_TESTS "Build the unit tests (GoogleTest, run with CTest)" ${
 option(HYPERX_BUILD_EXAMPLES "Build the example trainers" ${PROJECT_IS_TOP_LEVEL})
 option(HYPERX_BUILD_BENCHMARKS "Build the kernel benchmarks (Google Benchmark)" ${PROJECT_IS_TOP_LEVEL})
 option(HYPERX_NATIVE "Compile all of the project's own executables with -march=native" OFF)
+option(HYPERX_SANITIZE "Compile and link the project's own targets with ASan and UBSan (the sanitize preset)" OFF)
 option(HYPERX_NATIVE_BENCHMARKS "Compile the benchmarks with -march=native (they run where built)" ON)
 option(HYPERX_NATIVE_EXAMPLES "Compile the trainer (hyperx-train, hyperx-eval) with -march=native" ON)
 
@@ -74,6 +75,14 @@ target_compile_options(hyperx_project_options INTERFACE
   $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<CONFIG:Release>>:-O3>)
 if(HYPERX_NATIVE)
   target_compile_options(hyperx_project_options INTERFACE -march=native)
+endif()
+# The sanitize preset: every test and trainer under AddressSanitizer and UndefinedBehaviorSanitizer,
+# any report fatal (a test that trips one fails).
+set(HYPERX_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+  -fno-omit-frame-pointer)
+if(HYPERX_SANITIZE)
+  target_compile_options(hyperx_project_options INTERFACE ${HYPERX_SANITIZER_FLAGS})
+  target_link_options(hyperx_project_options INTERFACE -fsanitize=address,undefined)
 endif()
 # GCC 12's own AVX-512 intrinsics (_mm512_undefined_ps) trip -W(maybe-)uninitialized once
 # inlined into Eigen's packet code (GCC bug 105593, fixed in 13): a false positive that

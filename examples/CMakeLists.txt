@@ -68,3 +68,30 @@ target_link_libraries(hyperx-results PRIVATE hyperx_trainers hyperx_project_opti
 if(HYPERX_BUILD_TESTS)
   add_subdirectory(${PROJECT_SOURCE_DIR}/tests/cli ${PROJECT_BINARY_DIR}/tests/cli)
 endif()
+
+# hyperx_fuzz_loaders: mutation fuzzing of the --set, --config, config.json and checkpoint
+# loaders (tests/fuzz), under ASan and UBSan where the compiler has them; a bounded run in CTest.
+if(HYPERX_BUILD_TESTS)
+  include(CheckCXXSourceCompiles)
+  set(CMAKE_REQUIRED_FLAGS "-fsanitize=address,undefined")
+  set(CMAKE_REQUIRED_LINK_OPTIONS "-fsanitize=address,undefined")
+  check_cxx_source_compiles("int main() { return 0; }" HYPERX_HAVE_SANITIZERS)
+  unset(CMAKE_REQUIRED_FLAGS)
+  unset(CMAKE_REQUIRED_LINK_OPTIONS)
+  add_executable(hyperx_fuzz_loaders ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_loaders.cpp
+    run_files.cpp)
+  target_include_directories(hyperx_fuzz_loaders PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(hyperx_fuzz_loaders PRIVATE hyperx::hyperx hyperx_project_options
+    nlohmann_json::nlohmann_json)
+  if(HYPERX_HAVE_SANITIZERS AND NOT HYPERX_SANITIZE)
+    target_compile_options(hyperx_fuzz_loaders PRIVATE ${HYPERX_SANITIZER_FLAGS})
+    target_link_options(hyperx_fuzz_loaders PRIVATE -fsanitize=address,undefined)
+  elseif(NOT HYPERX_HAVE_SANITIZERS)
+    message(STATUS "no ASan/UBSan in this compiler: hyperx_fuzz_loaders runs without them")
+  endif()
+  add_test(NAME fuzz_loaders
+    COMMAND hyperx_fuzz_loaders ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus
+      ${CMAKE_CURRENT_BINARY_DIR}/fuzz_work 15)
+  set_tests_properties(fuzz_loaders PROPERTIES LABELS "fuzz" TIMEOUT 300
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+endif()

@@ -6,11 +6,14 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <hyperx/core/communicator.hpp>
+#include <hyperx/core/files.hpp>
+#include <hyperx/core/thread_pool.hpp>
 #include <hyperx/train/config.hpp>
 #include <hyperx/train/fields.hpp>
 #include <hyperx/train/presets.hpp>
@@ -53,6 +56,21 @@ inline void check_method(const std::string& name) {
     names += (names.empty() ? "" : ", ") + m.name;
   }
   throw Error("unknown method '" + name + "'; expected one of: " + names);
+}
+
+/// A check for a CLI11 option of an unsigned type, which would wrap "-1" around: the error
+/// for a negative value (or "" for the others).
+inline std::function<std::string(const std::string&)> non_negative(std::string what) {
+  return [what](const std::string& text) {
+    return text.find('-') == 0 ? "expected " + what + " >= 0, got " + text : std::string();
+  };
+}
+
+/// A thread count must be in [1, ThreadPool::max_threads].
+inline void check_threads(const std::string& what, long long threads) {
+  detail::require(threads >= 1 && threads <= ThreadPool::max_threads, what,
+                  ": expected a number of threads in [1, ", ThreadPool::max_threads, "], got ",
+                  threads);
 }
 
 /// Everything one run of a driver needs.
@@ -136,22 +154,6 @@ inline int run(const Options& o) {
   }
   (void)presets::by_name(o.env);  // throws, listing the names
   throw Error("no driver for environment '" + o.env + "'");
-}
-
-/// Writes `text` to `file` through a temporary file and a rename (readers never see half).
-inline void write_atomically(const std::filesystem::path& file, const std::string& text) {
-  const std::filesystem::path tmp = std::filesystem::path(file) += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    detail::require(bool(out), "cannot write '", tmp.string(), "'");
-    out << text;
-    out.flush();
-    detail::require(bool(out), "writing '", tmp.string(), "' failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, file, ec);
-  detail::require(!ec, "cannot rename '", tmp.string(), "' to '", file.string(),
-                  "': ", ec.message());
 }
 
 /// The cells of one metrics.csv line (an empty last cell kept).

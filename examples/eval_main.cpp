@@ -29,12 +29,14 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--tasks", tasks, "number of fresh tasks (meta-episodes; default: 100)")
       ->type_name("N");
-  app.add_option("--seed", seed, "seed of the tasks (default: 1)")->type_name("S");
+  app.add_option("--seed", seed, "seed of the tasks (default: 1)")
+      ->type_name("S")
+      ->check(cli::non_negative("a seed"));
   app.add_flag("--render", render,
                "draw the first 8 tasks' meta-episodes into DIR/eval/task<j>.svg");
   app.add_option("--threads", threads,
-                 "threads stepping the environments (default: the run's; results do not "
-                 "depend on it)")
+                 "threads of the evaluation's environment steps (default: the run's; results "
+                 "do not depend on it)")
       ->type_name("N");
   app.footer(
       "Example:\n"
@@ -55,7 +57,7 @@ int main(int argc, char** argv) {
     o.method = info.method;
     o.seed = info.seed;
     o.threads = app.get_option("--threads")->count() > 0 ? threads : info.threads;
-    detail::require(o.threads > 0, "--threads: expected a positive number of threads, got 0");
+    cli::check_threads("--threads", o.threads);
     o.config = info.config;
     o.run_processes = info.processes;
     o.dir = run;

@@ -79,7 +79,9 @@ void apply_object(train::AgentConfig& c, const json& object, const fs::path& fil
   }
 }
 
-void write_json(const fs::path& file, const json& j) { write_atomically(file, j.dump(2) + "\n"); }
+void write_json(const fs::path& file, const json& j) {
+  files::write_atomically(file, j.dump(2) + "\n");
+}
 
 }  // namespace
 
@@ -102,13 +104,23 @@ RunInfo read_run(const fs::path& dir) {
                     "\" entry");
     return j[key];
   };
+  // Counts are whole JSON numbers in their range: 2.5, "2" or -1 are errors, never rounded
+  // or wrapped.
+  const auto integer = [&](const char* key, double lo, double hi) -> const json& {
+    const json& v = need(key);
+    detail::require(v.is_number_integer() && v.get<double>() >= lo && v.get<double>() <= hi, "'",
+                    file.string(), "': \"", key, "\" must be an integer in [", lo, ", ", hi,
+                    "], got ", v.dump());
+    return v;
+  };
   RunInfo r;
   try {
     r.env = need("env").get<std::string>();
     r.method = need("method").get<std::string>();
-    r.seed = need("seed").get<std::uint64_t>();
-    if (j.contains("threads")) r.threads = j["threads"].get<unsigned>();
-    if (j.contains("processes")) r.processes = j["processes"].get<int>();
+    r.seed = integer("seed", 0, 1.8e19).get<std::uint64_t>();
+    if (j.contains("threads"))
+      r.threads = integer("threads", 1, ThreadPool::max_threads).get<unsigned>();
+    if (j.contains("processes")) r.processes = integer("processes", 1, 1e6).get<int>();
   } catch (const json::exception& e) {
     throw Error("'" + file.string() + "': " + e.what());
   }

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,7 +22,6 @@
 
 #ifdef HYPERX_HAVE_MPI
 #include <cstdlib>
-#include <optional>
 
 #include <hyperx/mpi/communicator.hpp>
 #endif
@@ -63,7 +63,8 @@ void list() {
   for (const auto& p : presets) fields.push_back(train::describe(p.make()));
   for (std::size_t i = 0; i < fields.front().size(); ++i) {
     const train::FieldInfo& f = fields.front()[i];
-    std::printf("  %-36s %s\n", f.name.c_str(), f.doc.c_str());
+    std::printf("  %-36s %s%s%s\n", f.name.c_str(), f.doc.c_str(),
+                f.range.empty() ? "" : "; valid ", f.range.c_str());
     bool same = true;
     for (const auto& fs : fields) same = same && fs[i].value == f.value;
     if (same) {
@@ -85,11 +86,25 @@ void list() {
   return false;
 }
 
+/// Temporary files of replacements a kill interrupted (`*.tmp` in the run folder, its
+/// checkpoints and pictures): removed when a trainer takes the folder's lock.
+void remove_stale_temporaries(const fs::path& dir) {
+  for (const fs::path& d : {dir, dir / "checkpoint", dir / "rollouts"}) {
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(d, ec))
+      if (entry.path().extension() == ".tmp") fs::remove_all(entry.path(), ec);
+  }
+}
+
 /// Files a run writes into its directory (what --overwrite removes; nothing else is touched).
 void remove_run_files(const fs::path& dir) {
   for (const char* name : {"config.json", "metrics.csv", "iterations.jsonl", "learning_curve.png",
-                           "checkpoint", "rollouts", "eval"})
-    fs::remove_all(dir / name);
+                           "checkpoint", "rollouts", "eval"}) {
+    std::error_code ec;
+    fs::remove_all(dir / name, ec);
+    if (ec)
+      throw IoError("--overwrite: cannot remove '" + (dir / name).string() + "': " + ec.message());
+  }
 }
 
 }  // namespace
@@ -136,19 +151,22 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   unsigned threads = 1;
   bool do_list = false, overwrite = false;
+  std::string env_names, method_names;
+  for (const auto& p : presets::all()) env_names += (env_names.empty() ? "" : ", ") + p.name;
+  for (const auto& m : cli::methods()) method_names += (method_names.empty() ? "" : ", ") + m.name;
   app.add_option("--env", env,
-                 "environment and its preset: treasure_mountain, gridworld or point_robot "
-                 "(default: treasure_mountain)")
+                 "environment and its preset: " + env_names +
+                     " (default: treasure_mountain; --list describes them)")
       ->type_name("NAME");
-  app.add_option("--method", method,
-                 "hyperx, varibad, hyperx_hyper_only, hyperx_error_only or "
-                 "varibad_state_novelty (default: hyperx)")
+  app.add_option("--method", method, method_names + " (default: hyperx; --list describes them)")
       ->type_name("NAME");
   app.add_option("--frames", frames,
                  "frames of meta-training, e.g. 2e6 (the preset's num_frames otherwise); also "
                  "the horizon over which the bonuses and the learning rate anneal")
       ->type_name("N");
-  app.add_option("--seed", seed, "seed of the run (default: 1)")->type_name("N");
+  app.add_option("--seed", seed, "seed of the run (default: 1)")
+      ->type_name("N")
+      ->check(cli::non_negative("a seed"));
   app.add_option("--set", sets,
                  "override configuration fields: --set latent_dim=5 policy_layers=[64,64]; "
                  "repeatable, applied after --config (see --list for every field)")
@@ -158,7 +176,8 @@ int main(int argc, char** argv) {
                  "config.json works too), applied before --set")
       ->type_name("FILE");
   app.add_option("--threads", threads,
-                 "threads stepping the environments (results do not depend on it; default: 1)")
+                 "threads of an iteration: the environments, PPO's minibatch shards and the "
+                 "VAE's decoder grid (results do not depend on it; default: 1)")
       ->type_name("N");
   app.add_option("--out", out, "run directory (default: runs/<env>_<method>_s<seed>)")
       ->type_name("DIR");
@@ -177,7 +196,9 @@ int main(int argc, char** argv) {
       "  hyperx-train --env point_robot --method varibad --set latent_dim=10 eval_interval=10\n"
       "  hyperx-train --resume runs/tm          # after a crash or Ctrl-C\n"
       "  hyperx-eval --run runs/tm --tasks 100  # evaluate the last checkpoint\n"
-      "Exit status: 0 done, 2 invalid arguments or configuration, 130/143 stopped by a signal.");
+      "Exit status: 0 done, 2 invalid arguments or configuration or a file that cannot be\n"
+      "written (the message names it), 3 training diverged (a non-finite loss, gradient or\n"
+      "parameter; the last checkpoint is intact), 130/143 stopped by a signal.");
 
   try {
     app.parse(argc, argv);
@@ -192,10 +213,11 @@ int main(int argc, char** argv) {
       return 0;
     }
     cli::Options o;
+    std::optional<files::DirectoryLock> lock;
     o.mode = cli::Options::Mode::train;
     o.communicator = communicator;
     for (int i = 0; i < argc; ++i) o.command += (i ? " " : "") + std::string(argv[i]);
-    detail::require(threads > 0, "--threads: expected a positive number of threads, got 0");
+    cli::check_threads("--threads", threads);
     o.threads = threads;
     if (!resume.empty()) {
       std::string conflicts;
@@ -206,6 +228,11 @@ int main(int argc, char** argv) {
                       (fs::path(resume) / "config.json").string(), "; it cannot be combined with",
                       conflicts);
       const cli::RunInfo run = cli::read_run(resume);
+      // One trainer per run folder: a second one fails here, naming the first one's PID.
+      if (o.rank() == 0) {
+        lock.emplace(resume);
+        remove_stale_temporaries(resume);
+      }
       detail::require(train::has_checkpoint(fs::path(resume) / "checkpoint"), "'", resume,
                       "' has no checkpoint yet (checkpoint/agent.bin): nothing to resume");
       o.env = run.env;
@@ -228,10 +255,16 @@ int main(int argc, char** argv) {
       if (!config_file.empty()) cli::apply_json_config(o.config, config_file);
       for (const std::string& kv : sets) train::set_field(o.config, kv);
       if (!frames.empty()) train::set_field(o.config, "num_frames", frames);
+      train::check_ranges(o.config);
       o.config.validate();
       o.dir = out.empty() ? fs::path("runs") / (env + "_" + method + "_s" + std::to_string(seed))
                           : fs::path(out);
-      // Rank 0 alone looks at and clears the folder (the others would race its config.json).
+      // Rank 0 alone locks, looks at and clears the folder (the others would race its
+      // config.json).
+      if (o.rank() == 0) {
+        lock.emplace(o.dir);
+        remove_stale_temporaries(o.dir);
+      }
       if (o.rank() == 0 &&
           (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint"))) {
         detail::require(overwrite, "'", o.dir.string(),
@@ -241,6 +274,15 @@ int main(int argc, char** argv) {
       }
     }
     return cli::run(o);
+  } catch (const Diverged& e) {
+    std::fprintf(stderr, "%s: %s\n", who.c_str(), e.what());
+    return fail(3);
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr,
+                 "%s: out of memory: the configuration needs more memory than this "
+                 "machine has (see the sizes in --list)\n",
+                 who.c_str());
+    return fail(2);
   } catch (const Error& e) {
     std::fprintf(stderr, "%s: %s\n", who.c_str(), e.what());
     return fail(2);

@@ -118,7 +118,7 @@ void write_rollouts(const Agent& agent, const train::EvalReport& rep, const fs::
     const train::EpisodeRecord& r = rep.records[j];
     const std::string title =
         caption + " task " + std::to_string(j) + ": " + returns_text(rep, Index(j));
-    write_atomically(
+    files::write_atomically(
         dir / ("task" + std::to_string(j) + ".svg"),
         scene(agent.prototype(), r.task, scene_paths(agent.prototype(), r), title).str());
   }

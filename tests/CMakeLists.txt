@@ -24,6 +24,7 @@ hyperx_add_test(hyperx_core_tests
   core/test_running_mean_std.cpp
   core/test_errors.cpp
   core/test_archive.cpp
+  core/test_hardening.cpp
   optim/test_optim.cpp)
 
 # nn/: finite-difference gradient checks in double for every module and one composite.

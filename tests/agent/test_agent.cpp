@@ -2,6 +2,7 @@
 // determinism, bit-exact resume from a checkpoint, atomic checkpoints and the metrics log.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <hyperx/agent.hpp>
 
 #include "support/agent_state.hpp"
+#include "support/reseal.hpp"
 
 namespace hyperx {
 namespace {
@@ -102,9 +104,12 @@ TEST(Config, BadKeysAndValuesAreNamed) {
             std::string::npos);
   EXPECT_NE(message("policy_layers=[64,x]").find("policy_layers"), std::string::npos);
   EXPECT_NE(message("no_equals_sign").find("key=value"), std::string::npos);
-  // Invalid values are caught when the agent is built, naming the field.
+  // Values outside a field's range are refused by set_field, naming the field and the range;
+  // set in code, they are caught when the agent is built, naming the field.
+  EXPECT_NE(message("policy_gamma=1.5").find("policy_gamma: expected a value in [0, 1], got 1.5"),
+            std::string::npos);
   train::AgentConfig bad = small();
-  train::set_field(bad, "policy_gamma=1.5");
+  bad.policy.policy_gamma = 1.5;
   try {
     HyperXAgent<env::TreasureMountain> agent(bad, 1);
     FAIL() << "built an agent with policy_gamma 1.5";
@@ -112,7 +117,7 @@ TEST(Config, BadKeysAndValuesAreNamed) {
     EXPECT_NE(std::string(e.what()).find("policy_gamma"), std::string::npos) << e.what();
   }
   train::AgentConfig bad2 = small();
-  train::set_field(bad2, "latent_dim=0");
+  bad2.vae.latent_dim = 0;
   EXPECT_THROW((VariBadAgent<env::TreasureMountain>(bad2, 1)), Error);
   EXPECT_THROW(presets::by_name("mountain"), Error);
 }
@@ -337,6 +342,103 @@ TEST(Agent, AResumedRunWritesTheSameMetrics) {
   EXPECT_EQ(without_wall_time(a_csv), without_wall_time(b_csv));
 }
 
+TEST(Config, EveryNumericFieldHasARangeCheckedBeforeAnythingIsSized) {
+  // The table names real fields, and every preset lies inside it.
+  const std::vector<train::FieldInfo> fields = train::describe(presets::treasure_mountain());
+  for (const train::FieldRange& r : train::field_ranges) {
+    EXPECT_TRUE(std::any_of(fields.begin(), fields.end(),
+                            [&](const train::FieldInfo& f) { return f.name == r.name; }))
+        << r.name << " is no configuration field";
+    EXPECT_LE(r.lo, r.hi) << r.name;
+  }
+  for (const train::FieldInfo& f : fields) {
+    if (f.value.find_first_of("0123456789") == 0 || f.value.front() == '[') {
+      EXPECT_FALSE(f.range.empty()) << f.name << " is a number without a range";
+    }
+  }
+  for (const auto& p : presets::all()) EXPECT_NO_THROW(train::check_ranges(p.make())) << p.name;
+  // Values that would hang, exhaust the memory or wrap: one clear error each, at once.
+  for (const char* kv :
+       {"num_frames=1e300", "ppo_num_epochs=1e12", "rpf_ensemble_size=1e12", "num_vae_updates=1e12",
+        "vae_batch_num_trajs=1e12", "size_rpf_buffer=1e12", "precollect_len=1e12",
+        "num_processes=1e12", "latent_dim=-1", "policy_layers=[64, 1e9]", "policy_gamma=2",
+        "lr_policy=0", "state_expl_idx=[-1]"}) {
+    train::AgentConfig c = presets::treasure_mountain();
+    const std::string key = std::string(kv).substr(0, std::string(kv).find('='));
+    try {
+      train::set_field(c, kv);
+      ADD_FAILURE() << kv << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(key + ": expected a value in ["), std::string::npos)
+          << kv << ": " << e.what();
+    }
+  }
+  // A configuration built in code is checked as well, when the agent is built.
+  train::AgentConfig c = small();
+  c.ppo.num_epochs = 1'000'000'000'000;
+  try {
+    HyperXAgent<env::TreasureMountain> agent(c, 1);
+    ADD_FAILURE() << "built an agent with 10^12 PPO epochs";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ppo_num_epochs"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Agent, TheNanGuardStopsTrainingBeforeANonFiniteStateIsSaved) {
+  using A = HyperXAgent<env::TreasureMountain>;
+  const fs::path dir = scratch("nan_guard");
+  A a(small(), 4);
+  train::PeriodicCheckpoint checkpoint(dir, 1);
+  struct Poison {  // a policy parameter turns NaN after iteration 3
+    void on_iteration(A& g, const train::IterationStats&) {
+      if (g.iteration() == 3) g.policy().parameters().values()(0) = std::nanf("");
+    }
+  };
+  std::string message;
+  try {
+    a.train(checkpoint, Poison{});
+    ADD_FAILURE() << "trained on with a NaN parameter";
+  } catch (const Diverged& e) {
+    message = e.what();
+  }
+  EXPECT_NE(message.find("training diverged in iteration 4"), std::string::npos) << message;
+  EXPECT_NE(message.find("lr_policy"), std::string::npos) << message;
+  // The last checkpoint is the one of iteration 3, saved before the poison, and loads.
+  A b(small(), 4);
+  train::load_checkpoint(b, dir);
+  EXPECT_EQ(b.iteration(), 3);
+  EXPECT_TRUE(b.policy().parameters().values().allFinite());
+}
+
+TEST(Agent, ACheckpointWithAValidChecksumButImpossibleValuesIsRejected) {
+  using A = HyperXAgent<env::TreasureMountain>;
+  const fs::path dir = scratch("resealed");
+  A a(small(), 5);
+  (void)a.iterate();
+  train::save_checkpoint(a, dir);
+  const std::string good = read(train::checkpoint_file(dir));
+  const auto load_error = [&](const std::string& bytes) {
+    std::ofstream(train::checkpoint_file(dir), std::ios::binary | std::ios::trunc) << bytes;
+    A b(small(), 5);
+    try {
+      train::load_checkpoint(b, dir);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(load_error(good), "no error");
+  for (const double frames : {std::nan(""), -double(INFINITY), -1.0})
+    EXPECT_NE(load_error(test::reseal(good, "agent.frames", frames)).find("agent.frames"),
+              std::string::npos)
+        << frames;
+  EXPECT_NE(load_error(test::reseal(good, "agent.bonus_fitted", std::uint8_t(2)))
+                .find("'agent.bonus_fitted': a flag holds 2"),
+            std::string::npos);
+  EXPECT_NE(load_error(good + "junk").find("bytes after the checksum"), std::string::npos);
+  EXPECT_NE(load_error(good + good).find("bytes after the checksum"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace hyperx
 
@@ -358,9 +460,10 @@ train::EpisodeRecord walk(const std::vector<std::array<double, 2>>& positions,
 
 TEST(Strategy, TreasureMountainTellsClimbingFromCircling) {
   train::EvalReport rep;
-  // Climbs to the top (step 2), then finds the treasure (step 4).
-  rep.records.push_back(
-      walk({{0, -1}, {0, -0.5}, {0, 0.05}, {0.5, 0.5}, {1, 0}}, {-5, -5.5, -5.45, -5, 10}, 4));
+  // Climbs to the top (the 2nd step), then finds the treasure (the 5th). A record holds the
+  // first observation and one more per step: 6 for 5 rewards.
+  rep.records.push_back(walk({{0, -1}, {0, -0.5}, {0, 0.05}, {0.5, 0.5}, {0.8, 0.3}, {1, 0}},
+                             {-5, -5.5, -5.45, -5, 10}, 4));
   // Circles and finds the treasure at step 2 without climbing.
   rep.records.push_back(walk({{0, -1}, {0.5, -0.9}, {1, 0}}, {-5, 10}, 4));
   const auto m = strategy_metrics(env::TreasureMountain{}, rep);

@@ -217,7 +217,8 @@ TEST(Presets, Rl2AndHumplikFollowTheAuthorsTreasureMountainConfigs) {
     EXPECT_NE(std::string(e.what()).find("pass_latent_to_policy"), std::string::npos);
   }
   train::AgentConfig zero = small("rl2");
-  train::set_field(zero, "latent_dim=0");
+  EXPECT_THROW(train::set_field(zero, "latent_dim=0"), Error);  // out of its range
+  zero.vae.latent_dim = 0;  // set in code: caught when the agent is built
   EXPECT_THROW(Rl2Agent<env::TreasureMountain>(zero, 1), Error);
 }
 

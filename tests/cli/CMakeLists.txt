@@ -23,6 +23,21 @@ hyperx_cli_test(cli_bad_input bad_input)
 hyperx_cli_test(cli_list list)
 hyperx_cli_test(cli_results results)
 hyperx_cli_test(cli_sweep sweep)
+# Every environment x method for a few updates (under ASan and UBSan in the sanitize preset).
+hyperx_cli_test(cli_every_method every_method)
+set_tests_properties(cli_every_method PROPERTIES TIMEOUT 900)
+if(HYPERX_HAVE_MUJOCO)
+  set_property(TEST cli_every_method APPEND PROPERTY ENVIRONMENT "MUJOCO=1")
+endif()
+# SIGKILL at many moments, a full disk (an LD_PRELOAD shim failing chosen writes with ENOSPC),
+# a second trainer on a locked folder: what survives is checked against an uninterrupted run.
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  add_library(hyperx_enospc MODULE ${PROJECT_SOURCE_DIR}/tests/support/enospc.cpp)
+  target_link_libraries(hyperx_enospc PRIVATE ${CMAKE_DL_LIBS})
+  hyperx_cli_test(cli_crash_safety crash_safety)
+  set_tests_properties(cli_crash_safety PROPERTIES TIMEOUT 300
+    ENVIRONMENT "HYPERX_ENOSPC_LIB=$<TARGET_FILE:hyperx_enospc>")
+endif()
 if(HYPERX_HAVE_MUJOCO)
   hyperx_cli_test(cli_mujoco mujoco)
   set_tests_properties(cli_mujoco PROPERTIES TIMEOUT 300)

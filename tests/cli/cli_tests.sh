@@ -3,7 +3,8 @@
 # examples/CMakeLists.txt).
 #
 #   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
-#                kill_resume|baselines|bad_input|list|results|mujoco|mpi|sweep <hyperx-results>
+#                kill_resume|baselines|bad_input|crash_safety|every_method|list|results|mujoco|mpi|sweep
+#                <hyperx-results>
 #                [mpirun]
 set -euo pipefail
 
@@ -346,6 +347,172 @@ bad_input)
   expect_error 2 "unknown configuration key 'latnt_dim'" "$EVAL" --run "$D"
   rm "$D/config.json"
   expect_error 2 "has no config.json" "$EVAL" --run "$D"
+
+  # What would hang, exhaust the memory, wrap around or be silently rounded: an error naming
+  # the field at once (timeout: a hang fails the test instead of stalling it).
+  for kv in num_frames=1e300 ppo_num_epochs=1e12 rpf_ensemble_size=1e12 num_vae_updates=1e12     vae_batch_num_trajs=1e12 size_rpf_buffer=1e12 precollect_len=1e12 num_processes=1e12; do
+    expect_error 2 "${kv%%=*}: expected a value in \[" timeout 30 "$TRAIN" --set "$kv" --out "$D"
+  done
+  expect_error 2 "--threads: expected a number of threads in \[1, 1024\], got 100000" \
+    timeout 30 "$TRAIN" --threads 100000 --out "$D"
+  expect_error 2 "--seed: expected a seed >= 0, got -1" "$TRAIN" --seed -1 --out "$D"
+  expect_error 2 "cannot create the directory '$0/run'" "$TRAIN" --frames 400 --out "$0/run"
+  # A run's config.json with counts that are no counts.
+  "$TRAIN" --frames 400 --set "${TINY[@]}" --out "$D" --overwrite >/dev/null
+  cp "$D/config.json" "$WORK/good.json"
+  for bad in '"threads": -1' '"threads": 100000' '"threads": 2.5' '"seed": 3.9' '"seed": "4"'; do
+    key=${bad%%:*}
+    sed "s/^  $key: [^,]*,/  $bad,/" "$WORK/good.json" >"$D/config.json"
+    grep -qF "  $bad," "$D/config.json" || fail "could not write $bad into config.json"
+    expect_error 2 "$key must be an integer in" timeout 30 "$TRAIN" --resume "$D"
+  done
+  cp "$WORK/good.json" "$D/config.json"
+  # A checkpoint with bytes after its checksum, or two checkpoints joined.
+  cp "$D/checkpoint/agent.bin" "$WORK/good.bin"
+  { cat "$WORK/good.bin"; echo junk; } >"$D/checkpoint/agent.bin"
+  expect_error 2 "bytes after the checksum" timeout 30 "$EVAL" --run "$D"
+  cat "$WORK/good.bin" "$WORK/good.bin" >"$D/checkpoint/agent.bin"
+  expect_error 2 "bytes after the checksum" timeout 30 "$TRAIN" --resume "$D"
+  cp "$WORK/good.bin" "$D/checkpoint/agent.bin"
+  "$EVAL" --run "$D" --tasks 2 >/dev/null || fail "hyperx-eval failed on the restored run"
+  # An empty configuration object is valid: the preset as it is.
+  echo '{}' >"$WORK/empty.json"
+  "$TRAIN" --frames 400 --config "$WORK/empty.json" --set "${TINY[@]}" --out "$D" --overwrite \
+    >/dev/null || fail "an empty --config object was refused"
+  echo "PASS"
+  ;;
+
+every_method)
+  # Every environment with every method it trains with, a few updates each (the configuration
+  # at test sizes): what the sanitize preset runs under ASan and UBSan. MUJOCO=1 (set by CTest)
+  # where the MuJoCo tasks are built.
+  mkdir -p "$WORK"
+  envs=(treasure_mountain gridworld point_robot)
+  [[ ${MUJOCO:-0} == 1 ]] && envs+=(sparse_cheetah_dir sparse_ant_goal)
+  SMALL=(num_processes=2 policy_num_steps=50 eval_interval=2 save_interval=2 eval_tasks=2
+    policy_layers=[8] latent_dim=2 encoder_gru_hidden_size=8 reward_decoder_layers=[8]
+    state_decoder_layers=[8] task_decoder_layers=[8] layers_rpf_prior=[8]
+    layers_rpf_predictor=[8] rpf_output_dim=4 rpf_batch_size=8 vae_batch_num_trajs=2
+    size_vae_buffer=8 ppo_num_minibatch=2 precollect_len=0 size_rpf_buffer=2000)
+  for env in "${envs[@]}"; do
+    methods=(hyperx varibad hyperx_hyper_only hyperx_error_only varibad_state_novelty rl2 humplik)
+    [[ $env == sparse_cheetah_dir ]] && methods+=(belief_oracle belief_oracle_no_bonus)
+    # Enough frames for a few updates after the first finished meta-episode (AntGoal's has 6
+    # episodes of 200 steps: longer iterations, fewer evaluations).
+    extra=()
+    case $env in
+    point_robot) frames=4800 ;;
+    sparse_ant_goal)
+      frames=3600
+      extra=(policy_num_steps=300 eval_interval=3 save_interval=3)
+      ;;
+    *) frames=1000 ;;
+    esac
+    for method in "${methods[@]}"; do
+      R=$WORK/$env-$method
+      rm -rf "$R"
+      "$TRAIN" --env "$env" --method "$method" --frames $frames --seed 2 \
+        --set "${SMALL[@]}" "${extra[@]}" --out "$R" >"$R.log" 2>&1 ||
+        fail "$env $method failed: $(cat "$R.log")"
+      grep -q "^done: $frames frames" "$R.log" || fail "$env $method did not finish: $(cat "$R.log")"
+      grep -q '"updated": true' "$R/iterations.jsonl" || fail "$env $method never updated"
+      "$EVAL" --run "$R" --tasks 2 >"$R.eval.log" 2>&1 || fail "$env $method: hyperx-eval failed"
+      echo "ok: $env $method"
+    done
+  done
+  echo "PASS"
+  ;;
+
+crash_safety)
+  # SIGKILL at 24 moments (while starting, resuming, training and writing checkpoints), then a
+  # resume to the end: the run equals an uninterrupted one.
+  mkdir -p "$WORK"
+  A=$WORK/A
+  K=$WORK/K
+  rm -rf "$A" "$K"
+  CRASH_FRAMES=16000  # 80 iterations, a checkpoint every 4
+  "$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$A" >"$WORK/A.log"
+  # The same files without what depends on the machine: wall times and seconds.
+  same_run() {
+    diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$1/metrics.csv") ||
+      fail "$1: metrics.csv differs from the uninterrupted run's"
+    diff <(sed -E 's/, "seconds": \{[^}]*\}//' "$A/iterations.jsonl") \
+      <(sed -E 's/, "seconds": \{[^}]*\}//' "$1/iterations.jsonl") ||
+      fail "$1: iterations.jsonl differs from the uninterrupted run's"
+    cmp "$A/learning_curve.png" "$1/learning_curve.png" || fail "$1: the learning curves differ"
+    for j in 0 1 2 3; do
+      cmp "$A/rollouts/task$j.svg" "$1/rollouts/task$j.svg" || fail "$1: task$j.svg differs"
+    done
+    # The final checkpoints hold the same agent: the same evaluation, number for number.
+    diff <("$EVAL" --run "$A" --tasks 4 | grep -E "return|checkpoint at") \
+      <("$EVAL" --run "$1" --tasks 4 | grep -E "return|checkpoint at") ||
+      fail "$1: the final checkpoint evaluates differently"
+    if find "$1" -name '*.tmp' | grep -q .; then fail "$1: temporary files left: $(find "$1" -name '*.tmp')"; fi
+  }
+  kills=0
+  for i in $(seq 1 24); do
+    if [[ -f $K/checkpoint/agent.bin ]]; then
+      cmd=("$TRAIN" --resume "$K")
+    else
+      cmd=("$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$K" --overwrite)
+    fi
+    "${cmd[@]}" >>"$WORK/K.log" 2>&1 &
+    pid=$!
+    sleep "$(printf '0.%03d' $(((i * 37) % 180 + 20)))"  # 0.02 .. 0.2 s after the start
+    if kill -KILL $pid 2>/dev/null; then kills=$((kills + 1)); fi
+    wait $pid 2>/dev/null || true
+  done
+  echo "killed $kills times; metrics rows: $(rows "$K/metrics.csv")"
+  [[ $kills -ge 20 ]] || fail "only $kills of 24 launches were killed (the run is too short)"
+  if [[ -f $K/checkpoint/agent.bin ]]; then
+    "$TRAIN" --resume "$K" >"$WORK/K.last.log" 2>&1 || fail "the last resume failed: $(cat "$WORK/K.last.log")"
+  else
+    "$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$K" --overwrite \
+      >"$WORK/K.last.log" 2>&1
+  fi
+  grep -q "^done: $CRASH_FRAMES frames" "$WORK/K.last.log" || fail "run K did not finish"
+  same_run "$K"
+
+  # A full disk (writes to the chosen file fail with ENOSPC): exit 2 naming the file, the last
+  # good checkpoint loadable, and a resume on a disk with room ends as the uninterrupted run.
+  if [[ -n ${HYPERX_ENOSPC_LIB:-} ]]; then
+    n=0
+    for target in metrics.csv:3 iterations.jsonl:9 agent.bin.tmp:1 learning_curve.png:5; do
+      n=$((n + 1))
+      F=$WORK/full$n  # (a name the shim's match cannot hit)
+      rm -rf "$F"
+      status=0
+      HYPERX_ENOSPC_MATCH=${target%%:*} HYPERX_ENOSPC_AFTER=${target##*:} LD_PRELOAD=$HYPERX_ENOSPC_LIB \
+        "$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$F" \
+        >"$WORK/F.log" 2>&1 || status=$?
+      [[ $status == 2 ]] || fail "full disk at ${target%%:*}: exit $status, expected 2: $(cat "$WORK/F.log")"
+      grep -q "cannot write '$F/[^']*${target%%:*}[^']*': No space left on device" "$WORK/F.log" ||
+        fail "full disk at ${target%%:*}: the error does not name the file: $(cat "$WORK/F.log")"
+      grep -q "^done" "$WORK/F.log" && fail "full disk at ${target%%:*}: reported done"
+      echo "ok: full disk at ${target%%:*}: $(grep cannot "$WORK/F.log")"
+      if [[ -f $F/checkpoint/agent.bin ]]; then
+        "$EVAL" --run "$F" --tasks 2 >/dev/null || fail "the checkpoint left by a full disk does not load"
+        "$TRAIN" --resume "$F" >"$WORK/F.resume.log" 2>&1 || fail "resume after a full disk failed"
+      else
+        "$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$F" --overwrite \
+          >"$WORK/F.resume.log" 2>&1
+      fi
+      same_run "$F"
+    done
+  fi
+
+  # One trainer per folder: a second one fails at once, naming the first one's process.
+  L=$WORK/L
+  rm -rf "$L"
+  "$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$L" >"$WORK/L.log" 2>&1 &
+  pid=$!
+  for _ in $(seq 2000); do
+    [[ -f $L/checkpoint/agent.bin ]] && break
+    sleep 0.005
+  done
+  expect_error 2 "is in use by another process \(PID $pid\)" timeout 30 "$TRAIN" --resume "$L"
+  kill -TERM $pid
+  wait $pid || true
   echo "PASS"
   ;;
 

@@ -188,12 +188,20 @@ TEST(Archive, RejectsAnotherPathShapeOrTypeATruncationAndAFlippedByteNamingTheEn
                     ar("x", d);
                   }),
                   "checkpoint entry 'x': element type code");
-  // A truncated stream: in the matrix's data.
+  // A truncated stream: in the matrix's data. An empty destination learns that the data cannot
+  // be there before it is sized; one of the right shape finds the end of the file reading it.
   const std::size_t m_at = bytes.find("agent.m");
   ASSERT_NE(m_at, std::string::npos);
+  const std::string cut = bytes.substr(0, m_at + 7 + 1 + 16 + 5);
   EXPECT_CONTAINS(error_of([&] {
                     Everything y;
-                    load(bytes.substr(0, m_at + 7 + 1 + 16 + 5), y);
+                    load(cut, y);
+                  }),
+                  "checkpoint entry 'agent.m': 2x3 elements do not fit into the 5 bytes left");
+  EXPECT_CONTAINS(error_of([&] {
+                    Everything y;
+                    y.m.resize(2, 3);
+                    load(cut, y);
                   }),
                   "truncated while reading 'agent.m'");
   // A flipped byte in an entry's name: the reader names the entry it expected.

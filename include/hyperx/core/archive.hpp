@@ -169,6 +169,15 @@ class ArchiveReader {
   static constexpr bool saving = false;
 
   explicit ArchiveReader(std::istream& in) : in_(in) {
+    // The bytes the stream holds, so that no length read from it is trusted beyond them
+    // (unknown for a stream that cannot seek: then every length is taken as it is).
+    const std::istream::pos_type here = in.tellg();
+    if (here != std::istream::pos_type(-1) && in.seekg(0, std::ios::end)) {
+      const std::istream::pos_type end = in.tellg();
+      in.seekg(here);
+      if (end != std::istream::pos_type(-1) && end >= here) left_ = std::uint64_t(end - here);
+    }
+    in.clear();
     char magic[sizeof detail::kArchiveMagic];
     raw(magic, sizeof magic, "the header");
     detail::require(std::memcmp(magic, detail::kArchiveMagic, sizeof magic) == 0,
@@ -186,6 +195,14 @@ class ArchiveReader {
       std::underlying_type_t<T> v{};
       (*this)(name, v);
       value = static_cast<T>(v);
+    } else if constexpr (std::is_same_v<T, bool>) {
+      // A byte that must be 0 or 1 (any other value in a bool is undefined behaviour).
+      expect(path, detail::type_code<T>(), 1, 1);
+      std::uint8_t byte = 0;
+      raw(&byte, 1, path);
+      detail::require(byte <= 1, "checkpoint entry '", path, "': a flag holds ", int(byte),
+                      ", expected 0 or 1");
+      value = byte == 1;
     } else if constexpr (std::is_arithmetic_v<T>) {
       expect(path, detail::type_code<T>(), 1, 1);
       raw(&value, sizeof(T), path);
@@ -198,22 +215,26 @@ class ArchiveReader {
         detail::require(value.size() == 0, "checkpoint entry '", path, "': expected shape ",
                         value.rows(), "x", value.cols(), ", the archive holds ", e.rows, "x",
                         e.cols);
+        require_bytes(path, e.rows, e.cols, sizeof(S));
         value.resize(Index(e.rows), Index(e.cols));
       }
       raw(value.data(), sizeof(S) * std::size_t(value.size()), path);
     } else if constexpr (std::is_same_v<T, std::string>) {
       const ArchiveEntry e = header(path, detail::type_code<char>());
+      require_bytes(path, e.rows, e.cols, 1);
       value.resize(std::size_t(e.rows));
       raw(value.data(), value.size(), path);
     } else if constexpr (detail::is_std_vector<T>::value || detail::is_std_array<T>::value) {
       using E = typename T::value_type;
       if constexpr (std::is_arithmetic_v<E> && !std::is_same_v<E, bool>) {
         const ArchiveEntry e = header(path, detail::type_code<E>());
+        require_bytes(path, e.rows, e.cols, sizeof(E));
         resize_or_check(path, value, e.rows);
         raw(value.data(), sizeof(E) * value.size(), path);
       } else {
         std::uint64_t n = 0;
         (*this)(std::string(name) + ".size", n);
+        require_bytes(path, n, 1, 1);  // every element is at least one byte
         resize_or_check(path, value, n);
         for (std::size_t i = 0; i < value.size(); ++i) {
           if constexpr (std::is_same_v<E, bool>) {
@@ -249,6 +270,8 @@ class ArchiveReader {
     detail::require(bool(in_), "checkpoint: truncated before its checksum");
     detail::require(stored == expected,
                     "checkpoint: checksum mismatch (the file is corrupt or has extra entries)");
+    detail::require(in_.peek() == std::istream::traits_type::eof(),
+                    "checkpoint: bytes after the checksum (two files joined, or junk appended)");
   }
 
  private:
@@ -256,10 +279,22 @@ class ArchiveReader {
     return prefix_.empty() ? std::string(name) : prefix_ + "." + std::string(name);
   }
   void raw(void* data, std::size_t n, std::string_view what) {
+    detail::require(n <= left_, "checkpoint: truncated while reading '", what, "'");
     in_.read(static_cast<char*>(data), std::streamsize(n));
     detail::require(in_.gcount() == std::streamsize(n), "checkpoint: truncated while reading '",
                     what, "'");
+    left_ -= n;
     sum_.feed(data, n);
+  }
+  /// An entry of rows x cols elements of `size` bytes must fit into the bytes left: checked
+  /// before anything is allocated for it, so a corrupt length fails at once.
+  void require_bytes(const std::string& path, std::uint64_t rows, std::uint64_t cols,
+                     std::uint64_t size) const {
+    const bool fits = rows == 0 || cols == 0 ||
+                      (rows <= left_ && cols <= left_ / rows && rows * cols <= left_ / size);
+    detail::require(fits, "checkpoint entry '", path, "': ", rows, "x", cols,
+                    " elements do not fit into the ", left_,
+                    " bytes left in the file (corrupt length?)");
   }
   ArchiveEntry header(const std::string& path, std::uint8_t type) {
     ArchiveEntry e;
@@ -297,6 +332,7 @@ class ArchiveReader {
   std::istream& in_;
   std::string prefix_;
   detail::Fnv1a sum_;
+  std::uint64_t left_ = ~std::uint64_t(0);  ///< bytes not yet read
 };
 
 }  // namespace hyperx

@@ -18,6 +18,13 @@ class Error : public std::invalid_argument {
   explicit Error(const std::string& what) : std::invalid_argument(what) {}
 };
 
+/// Training diverged: a loss, a gradient or a parameter became non-finite. The message names
+/// the phase, the iteration and the setting to look at.
+class Diverged : public Error {
+ public:
+  using Error::Error;
+};
+
 namespace detail {
 
 template <class... Parts>

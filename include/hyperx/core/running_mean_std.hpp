@@ -1,6 +1,7 @@
 // Running mean and variance of a stream of vectors, merged batch by batch.
 #pragma once
 
+#include <cmath>
 #include <span>
 
 #include "hyperx/core/communicator.hpp"
@@ -103,6 +104,12 @@ class RunningMeanStd {
     ar("mean", mean_);
     ar("var", var_);
     ar("count", count_);
+    if constexpr (!Archive::saving) {
+      detail::require(mean_.size() == var_.size() && mean_.allFinite() && var_.allFinite() &&
+                          (var_.array() >= 0).all() && std::isfinite(count_) && count_ >= 0,
+                      "RunningMeanStd: the checkpoint holds statistics that no data gives "
+                      "(a non-finite mean or variance, a negative variance or count)");
+    }
   }
 
  private:

@@ -17,6 +17,17 @@
 
 namespace hyperx {
 
+namespace detail {
+/// f(i, w) when f takes the thread's number too, f(i) otherwise.
+template <class F>
+void invoke_loop_body(F& f, Index i, unsigned w) {
+  if constexpr (std::is_invocable_v<F&, Index, unsigned>)
+    f(i, w);
+  else
+    f(i);
+}
+}  // namespace detail
+
 /// `parallel_for(n, f)` runs f(0..n-1) on `threads` threads (the caller is one of them).
 /// Work is split statically, index i on thread i % threads, so which thread computes what
 /// never depends on timing. The first exception thrown by f is rethrown in the caller.
@@ -30,8 +41,12 @@ namespace hyperx {
 /// before they block on a condition variable.
 class ThreadPool {
  public:
+  /// More threads than any machine this runs on has cores: a larger count is a mistake.
+  static constexpr unsigned max_threads = 1024;
+
   explicit ThreadPool(unsigned threads = 1) : threads_(threads) {
-    detail::require(threads >= 1, "ThreadPool: threads must be >= 1, got ", threads);
+    detail::require(threads >= 1 && threads <= max_threads, "ThreadPool: threads must be in [1, ",
+                    max_threads, "], got ", threads);
     try {
       for (unsigned w = 1; w < threads; ++w) workers_.emplace_back([this, w] { work(w); });
     } catch (const std::system_error& e) {  // the system ran out of threads: undo, then say so
@@ -50,14 +65,16 @@ class ThreadPool {
   template <class F>
   void parallel_for(Index n, F&& f) {
     if (threads_ == 1 || n <= 1) {
-      for (Index i = 0; i < n; ++i) invoke(f, i, 0);
+      for (Index i = 0; i < n; ++i) detail::invoke_loop_body(f, i, 0);
       return;
     }
     using Fn = std::remove_reference_t<F>;
     // The loop is published by the generation's release increment (under the mutex, so that a
     // sleeping worker cannot miss it).
     task_ = const_cast<void*>(static_cast<const void*>(&f));
-    call_ = [](void* task, Index i, unsigned w) { invoke(*static_cast<Fn*>(task), i, w); };
+    call_ = [](void* task, Index i, unsigned w) {
+      detail::invoke_loop_body(*static_cast<Fn*>(task), i, w);
+    };
     n_ = n;
     error_ = nullptr;
     pending_.store(threads_ - 1, std::memory_order_relaxed);
@@ -99,14 +116,6 @@ class ThreadPool {
 #else
     std::this_thread::yield();
 #endif
-  }
-
-  template <class F>
-  static void invoke(F& f, Index i, unsigned w) {
-    if constexpr (std::is_invocable_v<F&, Index, unsigned>)
-      f(i, w);
-    else
-      f(i);
   }
 
   void run_share(unsigned w) {
@@ -154,5 +163,15 @@ class ThreadPool {
   std::atomic<unsigned> pending_{0};          // workers still in the current loop
   std::atomic<bool> stop_{false};
 };
+
+/// f(0..n-1) on `pool`, or in order on the calling thread (as thread 0) when there is none.
+template <class F>
+void parallel_for(ThreadPool* pool, Index n, F&& f) {
+  if (pool) {
+    pool->parallel_for(n, f);
+  } else {
+    for (Index i = 0; i < n; ++i) detail::invoke_loop_body(f, i, 0);
+  }
+}
 
 }  // namespace hyperx

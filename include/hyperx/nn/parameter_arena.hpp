@@ -105,7 +105,11 @@ class ParameterArena {
     for (const Entry& e : entries_) {
       Matrix<Scalar> m = value(e.param);
       ar(e.name, m);
-      if constexpr (!Archive::saving) value(e.param) = m;
+      if constexpr (!Archive::saving) {
+        detail::require(m.allFinite(), "checkpoint entry '", e.name,
+                        "': the parameters are not all finite");
+        value(e.param) = m;
+      }
     }
   }
 

@@ -83,6 +83,9 @@ class Adam {
 
   /// Saves or restores the steps taken, both moments and the (possibly annealed) learning rate;
   /// the other options are the constructor's (see core/archive.hpp).
+  /// More steps than any run takes (10^12): a larger count in a checkpoint is corrupt.
+  static constexpr long long max_steps = 1'000'000'000'000;
+
   template <class Archive>
   void serialize(Archive& ar) {
     ar("lr", options_.lr);
@@ -91,7 +94,10 @@ class Adam {
     ar("v", v_);
     if constexpr (!Archive::saving) {
       options_.validate();
-      detail::require(t_ >= 0, "Adam: the checkpoint holds a negative step count ", t_);
+      detail::require(t_ >= 0 && t_ <= max_steps, "Adam: the checkpoint holds a step count of ", t_,
+                      ", expected one in [0, ", max_steps, "]");
+      detail::require(m_.allFinite() && v_.allFinite() && (v_.array() >= 0).all(),
+                      "Adam: the checkpoint holds non-finite moments or a negative second moment");
     }
   }
 

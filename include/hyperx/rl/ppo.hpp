@@ -212,7 +212,7 @@ class Ppo {
         w.eval.values.resize(m);
         w.eval.log_probs.resize(m);
         w.eval.entropy.resize(m);
-        parallel(S, [&](Index sh) {
+        parallel_for(pool_, S, [&](Index sh) {
           Shard& d = w.shards[std::size_t(sh)];
           const auto [b, e] = columns(sh);
           d.cols.assign(mb.begin() + b, mb.begin() + e);
@@ -231,7 +231,7 @@ class Ppo {
         PpoLoss<Scalar>& loss = w.loss;
         loss.compute(ev.values, ev.log_probs, ev.entropy, w.old_values, w.old_lp, w.returns,
                      w.advantages, config_);
-        parallel(S, [&](Index sh) {
+        parallel_for(pool_, S, [&](Index sh) {
           Shard& d = w.shards[std::size_t(sh)];
           const auto [b, e] = columns(sh);
           d.dvalue = loss.dvalue.segment(b, e - b);
@@ -303,14 +303,6 @@ class Ppo {
   static void gather(const M& m, const std::vector<Index>& cols, M& out) {
     out.resize(m.rows(), Index(cols.size()));
     for (std::size_t j = 0; j < cols.size(); ++j) out.col(Index(j)) = m.col(cols[j]);
-  }
-
-  template <class F>
-  void parallel(Index n, F&& f) {
-    if (pool_)
-      pool_->parallel_for(n, f);
-    else
-      for (Index i = 0; i < n; ++i) f(i);
   }
 
   /// One shard of a minibatch: its columns, inputs, forward pass and gradients.

@@ -10,6 +10,7 @@
 
 #include "hyperx/bonus/bonus_batch.hpp"
 #include "hyperx/bonus/compose.hpp"
+#include "hyperx/core/archive.hpp"
 #include "hyperx/env/reward_normaliser.hpp"
 #include "hyperx/env/vec_env.hpp"
 #include "hyperx/rl/actor_critic.hpp"
@@ -18,6 +19,7 @@
 #include "hyperx/train/callback.hpp"
 #include "hyperx/train/concepts.hpp"
 #include "hyperx/train/config.hpp"
+#include "hyperx/train/fields.hpp"
 #include "hyperx/train/report.hpp"
 #include "hyperx/train/strategy.hpp"
 
@@ -25,22 +27,40 @@ namespace hyperx {
 
 namespace train {
 
+/// Calls f on a bonus and on every part inside it: bonus::Normalised and Annealed expose their
+/// inner bonus, Sum its parts.
+template <class B, class F>
+void visit_bonus(B& b, F&& f) {
+  f(b);
+  if constexpr (requires { b.inner(); }) {
+    visit_bonus(b.inner(), f);
+  } else if constexpr (requires { B::size; }) {
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+      (visit_bonus(b.template part<I>(), f), ...);
+    }
+    (std::make_index_sequence<B::size>{});
+  }
+}
+
 /// The last RND predictor loss inside a bonus composition (summed over novelty parts; 0 if
 /// it has none), for logging.
 template <class B>
 double last_rnd_loss(B& b) {
-  if constexpr (requires { b.last_loss(); }) {
-    return double(b.last_loss());
-  } else if constexpr (requires { b.inner(); }) {
-    return last_rnd_loss(b.inner());
-  } else if constexpr (requires { B::size; }) {
-    return [&]<std::size_t... I>(std::index_sequence<I...>) {
-      return (0.0 + ... + last_rnd_loss(b.template part<I>()));
-    }
-    (std::make_index_sequence<B::size>{});
-  } else {
-    return 0.0;
-  }
+  double loss = 0;
+  visit_bonus(b, [&](auto& part) {
+    if constexpr (requires { part.last_loss(); }) loss += double(part.last_loss());
+  });
+  return loss;
+}
+
+/// Gives every novelty bonus inside a composed bonus the communicator (its random prior
+/// functions and predictors average their gradients over the processes).
+template <class B>
+void share_bonus(B& b, Communicator* comm) {
+  visit_bonus(b, [&](auto& part) {
+    if constexpr (requires { part.rnd().set_communicator(comm); })
+      part.rnd().set_communicator(comm);
+  });
 }
 
 }  // namespace train
@@ -63,37 +83,6 @@ struct AgentOptions {
   /// Iterations between two checks that every process holds the same parameters.
   Index check_interval = 10;
 };
-
-namespace train {
-
-/// 64-bit FNV-1a of the bytes of `values`: the parameters compared across processes.
-template <class Scalar>
-std::uint64_t checksum(const Vector<Scalar>& values, std::uint64_t h = 1469598103934665603ull) {
-  const auto* bytes = reinterpret_cast<const unsigned char*>(values.data());
-  for (std::size_t i = 0; i < std::size_t(values.size()) * sizeof(Scalar); ++i) {
-    h ^= bytes[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
-/// Gives every novelty bonus inside a composed bonus the communicator (bonus::Normalised,
-/// Annealed and Sum expose their parts; a novelty bonus its random prior functions).
-template <class B>
-void share_bonus(B& b, Communicator* comm) {
-  if constexpr (requires { b.rnd().set_communicator(comm); }) {
-    b.rnd().set_communicator(comm);
-  } else if constexpr (requires { b.inner(); }) {
-    share_bonus(b.inner(), comm);
-  } else if constexpr (requires { B::size; }) {
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
-      (share_bonus(b.template part<I>(), comm), ...);
-    }
-    (std::make_index_sequence<B::size>{});
-  }
-}
-
-}  // namespace train
 
 /// Agent<Encoder, BonusModel, Optimizer, Env>: trains a policy pi(a | s, b) on the hyper-state
 /// (state s, belief b) with PPO, the belief model on the trajectories it collects, and adds
@@ -248,6 +237,8 @@ class Agent {
       fill_inputs(in_, obs_, belief_, tasks_);
       policy_.act(in_, act_rng_, ro.act, ro.policy);
       const auto& a = ro.act;
+      guard(a.env_actions.allFinite(), "the rollout: the policy's actions",
+            "lr_policy, policy_max_grad_norm");
       if constexpr (env::HasTaskIds<Env>)
         for (Index i = 0; i < N; ++i) ro.ids[std::size_t(i)] = venv_.env(i).env().task_id();
       ro.prev = obs_.template cast<Scalar>();
@@ -418,6 +409,15 @@ class Agent {
     ar("frames", frames_);
     ar("iteration", iteration_);
     ar("elapsed", elapsed_);
+    if constexpr (!Archive::saving) {
+      // Every iteration steps at least one frame.
+      detail::require(std::isfinite(frames_) && frames_ >= 0 && frames_ <= 1e15 &&
+                          iteration_ >= 0 && double(iteration_) <= frames_,
+                      "checkpoint: agent.frames = ", frames_, " and agent.iteration = ", iteration_,
+                      " are no state of a run (expected 0 <= iteration <= frames)");
+      detail::require(std::isfinite(elapsed_) && elapsed_ >= 0,
+                      "checkpoint: agent.elapsed = ", elapsed_, ", expected a finite time >= 0");
+    }
     ar("bonus_fitted", bonus_fitted_);
     ar("envs", venv_);
     ar("belief_model", vae_);
@@ -455,15 +455,19 @@ class Agent {
 
   /// Every process must hold the same parameters; throws naming the iteration where not.
   void check_same_parameters() {
-    std::uint64_t h = train::checksum(policy_.parameters().values());
-    if constexpr (requires { vae_.parameters().values(); })
-      h = train::checksum(vae_.parameters().values(), h);
+    detail::Fnv1a h;  // 64-bit FNV-1a of the parameters' bytes
+    const auto feed = [&](const auto& values) {
+      h.feed(values.data(), std::size_t(values.size()) * sizeof(Scalar));
+    };
+    feed(policy_.parameters().values());
+    if constexpr (requires { vae_.parameters().values(); }) feed(vae_.parameters().values());
     options_.communicator->check_same(
-        h, "the parameters after iteration " + std::to_string(iteration_));
+        h.hash, "the parameters after iteration " + std::to_string(iteration_));
   }
 
   /// Fills the sizes that come from the environment and ties the shared fields together.
   static train::AgentConfig prepare(train::AgentConfig c, const Env& e, int processes) {
+    train::check_ranges(c);
     c.validate();
     detail::require(!(c.policy.norm_actions_pre_sampling && c.policy.norm_actions_post_sampling),
                     "norm_actions_pre_sampling and norm_actions_post_sampling: choose one");
@@ -593,6 +597,29 @@ class Agent {
   }
 
   /// Step 3 of the iteration: bonus, returns, PPO, the VAE, the bonus's own update.
+  /// The NaN guard: throws Diverged naming the phase, the iteration and the settings to look
+  /// at unless `finite`. Checked after every phase of an update, before any callback can save
+  /// the state: no non-finite value ever reaches a checkpoint.
+  void guard(bool finite, const char* phase, const char* settings, const char* cause = "") const {
+    if (finite) return;
+    throw Diverged(detail::concat("training diverged in iteration ", iteration_ + 1, ", in ", phase,
+                                  ": a loss, gradient or parameter is not finite",
+                                  *cause ? std::string(" (") + cause + ")" : std::string(),
+                                  "; the last checkpoint is intact. Look at ", settings,
+                                  " (a smaller learning rate, a tighter clip)"));
+  }
+
+  /// Runs one phase of an update; a Diverged thrown inside it (a non-finite loss or gradient
+  /// norm) is rethrown naming the phase, the iteration and the settings.
+  template <class F>
+  void phase(const char* name, const char* settings, F&& f) {
+    try {
+      f();
+    } catch (const Diverged& e) {
+      guard(false, name, settings, e.what());
+    }
+  }
+
   void update(train::IterationStats& st, clock::time_point t2) {
     const auto& p = config_.policy;
     RowVector<Scalar>& rewards = rewards_;
@@ -612,25 +639,40 @@ class Agent {
     }
     auto t3 = clock::now();
     st.times.bonus += seconds(t2, t3);
+    if constexpr (has_bonus)
+      guard(bonus_value_.total.allFinite(), "the exploration bonus",
+            "rpf_init_weight_scale, weight_exploration_bonus_*, lr_rpf");
 
     fill_inputs(in_, obs_, belief_, tasks_);
     const RowVector<Scalar>& next_value = policy_.value(in_, rollout_.policy);
     storage_.compute_returns(next_value, rewards, Scalar(p.policy_gamma), Scalar(p.policy_tau),
                              p.use_proper_time_limits);
-    if constexpr (trains_through_policy)
-      st.ppo = ppo_.update(storage_, update_rng_, &vae_);
-    else
-      st.ppo = ppo_.update(storage_, update_rng_);
+    phase("the PPO update", "lr_policy, policy_max_grad_norm", [&] {
+      if constexpr (trains_through_policy)
+        st.ppo = ppo_.update(storage_, update_rng_, &vae_);
+      else
+        st.ppo = ppo_.update(storage_, update_rng_);
+    });
     auto t4 = clock::now();
     st.times.ppo += seconds(t3, t4);
+    guard(std::isfinite(st.ppo.loss) && std::isfinite(st.ppo.grad_norm) &&
+              policy_.parameters().values().allFinite(),
+          "the PPO update", "lr_policy, policy_max_grad_norm");
 
-    for (Index u = 0; u < config_.run.num_vae_updates; ++u) st.vae = vae_.update();
+    phase("the belief model's update", "lr_vae, kl_weight", [&] {
+      for (Index u = 0; u < config_.run.num_vae_updates; ++u) st.vae = vae_.update();
+    });
     auto t5 = clock::now();
     st.times.vae += seconds(t4, t5);
+    if constexpr (requires { vae_.parameters().values(); })
+      guard(vae_.parameters().values().allFinite(), "the belief model's update",
+            "lr_vae, kl_weight");
 
     if constexpr (has_bonus) {
-      bonus_.update(frames_, &vae_, update_rng_);
+      phase("the novelty predictors' update", "lr_rpf",
+            [&] { bonus_.update(frames_, &vae_, update_rng_); });
       st.rnd_loss = train::last_rnd_loss(bonus_);
+      guard(std::isfinite(st.rnd_loss), "the novelty predictors' update", "lr_rpf");
     }
     st.times.rnd += seconds(t5, clock::now());
     st.updated = true;

@@ -9,9 +9,11 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hyperx/bonus/compose.hpp"
+#include "hyperx/core/files.hpp"
 #include "hyperx/train/checkpoint.hpp"
 #include "hyperx/train/report.hpp"
 
@@ -57,29 +59,48 @@ inline std::string number(double v) {
   return s.str();
 }
 
-/// Keeps the header and the rows whose first column (the iteration) is at most `iteration`:
-/// what a resumed run reuses of a log written past its checkpoint.
-inline void truncate_log(const std::filesystem::path& path, Index iteration, bool has_header) {
-  std::ifstream in(path);
-  if (!in) return;
-  std::vector<std::string> keep;
-  std::string line;
-  bool first = true;
-  while (std::getline(in, line)) {
-    if (first && has_header) {
-      keep.push_back(line);
-      first = false;
-      continue;
+/// The iteration a log line starts with (its first number), or -1 if it has none.
+inline Index line_iteration(std::string_view line) {
+  std::size_t i = 0;
+  while (i < line.size() && !std::isdigit(static_cast<unsigned char>(line[i]))) ++i;
+  if (i == line.size() || i > 16) return -1;
+  Index it = 0;
+  for (int digits = 0; i < line.size() && std::isdigit(static_cast<unsigned char>(line[i])); ++i)
+    if (++digits > 18)
+      return -1;  // no iteration count of a run
+    else
+      it = it * 10 + (line[i] - '0');
+  return it;
+}
+
+/// A resumed run's log cut back to its checkpoint: the header (when `header` is the first
+/// line's start) and the complete rows of iterations up to `iteration`, rewritten atomically.
+/// Returns whether the header is there.
+inline bool trim_log(const std::filesystem::path& path, Index iteration, std::string_view header) {
+  bool has_header = false;
+  files::filter_lines(path, [&](std::string_view line, std::size_t index) {
+    if (!header.empty() && line.starts_with(header)) {  // kept as the first line only
+      if (index == 0) has_header = true;
+      return index == 0;
     }
-    first = false;
-    std::size_t i = 0;
-    while (i < line.size() && !std::isdigit(static_cast<unsigned char>(line[i]))) ++i;
-    const Index it = i < line.size() ? Index(std::stoll(line.substr(i))) : 0;
-    if (it <= iteration) keep.push_back(line);
-  }
-  in.close();
-  std::ofstream out(path, std::ios::trunc);
-  for (const auto& l : keep) out << l << '\n';
+    const Index it = line_iteration(line);
+    return it >= 0 && it <= iteration;
+  });
+  return has_header;
+}
+
+/// Opens a run's log: a resumed run (iteration > 0) keeps what its checkpoint covers, a new
+/// one starts it empty.
+inline files::AppendFile open_log(const std::filesystem::path& path, Index iteration,
+                                  std::string_view header, bool* has_header = nullptr) {
+  files::create_directories(path.parent_path());
+  bool kept = false;
+  if (iteration > 0)
+    kept = trim_log(path, iteration, header);
+  else if (std::filesystem::exists(path) && std::filesystem::file_size(path) > 0)
+    files::write_atomically(path, "");
+  if (has_header) *has_header = kept;
+  return files::AppendFile(path);
 }
 
 }  // namespace callbacks_detail
@@ -97,16 +118,11 @@ class CsvLog {
 
   template <class Agent>
   void on_begin(Agent& agent) {
-    std::filesystem::create_directories(dir_);
     parts_ = Agent::bonus_type::part_names();
-    if (agent.iteration() > 0 && std::filesystem::exists(path())) {
-      callbacks_detail::truncate_log(path(), agent.iteration(), true);
-      // The header comes with the first row: a run stopped before its first evaluation
-      // left an empty file, and the header is still to be written.
-      header_written_ = std::filesystem::file_size(path()) > 0;
-    } else {
-      std::ofstream(path(), std::ios::trunc);
-    }
+    every_ = agent.config().run.save_interval;
+    // The header comes with the first row (it names the evaluation's columns): a run stopped
+    // before its first evaluation has none yet, nor has a file whose header was lost.
+    file_ = callbacks_detail::open_log(path(), agent.iteration(), "iteration,", &header_written_);
   }
 
   template <class Agent>
@@ -121,8 +137,7 @@ class CsvLog {
     has_pending_ = false;
     const EvalReport& r = pending_;
     using callbacks_detail::number;
-    std::ofstream out(path(), std::ios::app);
-    detail::require(bool(out), "CsvLog: cannot write '", path().string(), "'");
+    std::ostringstream out;
     if (!header_written_) {
       out << "iteration,frames,wall_time";
       for (Index k = 0; k < r.episodes(); ++k)
@@ -134,6 +149,13 @@ class CsvLog {
       for (const auto& n : parts_) out << ",bonus_" << n;
       out << ",ppo_value_loss,ppo_action_loss,ppo_entropy,ppo_approx_kl,ppo_clip_fraction"
              ",vae_loss,vae_reward,vae_state,vae_task,vae_kl,rnd_loss\n";
+      // Rows kept without their header (lost by an older version) go below it.
+      const std::string rows = files::read_all(path());
+      if (!rows.empty()) {
+        files::write_atomically(path(), out.str() + rows);
+        file_ = files::AppendFile(path());
+        out.str("");
+      }
       header_written_ = true;
     }
     out << st.iteration << ',' << number(st.frames) << ',' << number(agent.elapsed());
@@ -158,6 +180,8 @@ class CsvLog {
         << ',' << number(p.approx_kl) << ',' << number(p.clip_fraction) << ',' << number(v.total)
         << ',' << number(v.reward) << ',' << number(v.state) << ',' << number(v.task) << ','
         << number(v.kl) << ',' << number(st.rnd_loss) << '\n';
+    file_.append(out.str());
+    if (st.iteration % every_ == 0) file_.sync();  // on disk before the checkpoint
   }
 
  private:
@@ -165,6 +189,8 @@ class CsvLog {
   std::vector<std::string> parts_;
   EvalReport pending_;
   bool has_pending_ = false, header_written_ = false;
+  Index every_ = 1;
+  files::AppendFile file_;
 };
 
 /// One JSON object per iteration into `<dir>/iterations.jsonl` (losses, bonus parts, phase
@@ -176,18 +202,15 @@ class JsonLines {
 
   template <class Agent>
   void on_begin(Agent& agent) {
-    std::filesystem::create_directories(dir_);
-    if (agent.iteration() > 0)
-      callbacks_detail::truncate_log(path(), agent.iteration(), false);
-    else
-      std::ofstream(path(), std::ios::trunc);
+    every_ = agent.config().run.save_interval;
+    file_ = callbacks_detail::open_log(path(), agent.iteration(), "");
   }
 
   template <class Agent>
   void on_iteration(Agent&, const IterationStats& st) {
     using callbacks_detail::number;
     const auto num = [](double v) { return std::isfinite(v) ? number(v) : std::string("null"); };
-    std::ofstream out(path(), std::ios::app);
+    std::ostringstream out;
     out << "{\"iteration\": " << st.iteration << ", \"frames\": " << num(st.frames)
         << ", \"updated\": " << (st.updated ? "true" : "false")
         << ", \"train_reward\": " << num(st.reward_raw)
@@ -204,23 +227,39 @@ class JsonLines {
         << ", \"seconds\": {\"rollout\": " << num(st.times.rollout)
         << ", \"bonus\": " << num(st.times.bonus) << ", \"ppo\": " << num(st.times.ppo)
         << ", \"vae\": " << num(st.times.vae) << ", \"rnd\": " << num(st.times.rnd) << "}}\n";
+    file_.append(out.str());
+    if (st.iteration % every_ == 0) file_.sync();
   }
 
  private:
   std::filesystem::path dir_;
+  Index every_ = 1;
+  files::AppendFile file_;
 };
 
-/// Saves a checkpoint to `dir` every `every` iterations (0: the config's save_interval) and at
-/// the end.
+/// Saves a checkpoint to `dir` every `every` iterations (0: the config's save_interval), at
+/// least every `max_seconds` of wall time (0: never by time; a kill then loses at most that
+/// much), and at the end. Runs of several processes save by iteration only: every process must
+/// checkpoint the same iteration.
 class PeriodicCheckpoint {
  public:
-  explicit PeriodicCheckpoint(std::filesystem::path dir, Index every = 0)
-      : dir_(std::move(dir)), every_(every) {}
+  explicit PeriodicCheckpoint(std::filesystem::path dir, Index every = 0, double max_seconds = 600)
+      : dir_(std::move(dir)), every_(every), max_seconds_(max_seconds) {}
 
+  template <class Agent>
+  void on_begin(Agent&) {
+    last_ = std::chrono::steady_clock::now();
+  }
   template <class Agent>
   void on_iteration(Agent& agent, const IterationStats& st) {
     const Index every = every_ > 0 ? every_ : agent.config().run.save_interval;
-    if (st.iteration % every == 0) save_checkpoint(agent, dir_);
+    const auto now = std::chrono::steady_clock::now();
+    const bool late = max_seconds_ > 0 && agent.processes() == 1 &&
+                      std::chrono::duration<double>(now - last_).count() >= max_seconds_;
+    if (st.iteration % every == 0 || late) {
+      save_checkpoint(agent, dir_);
+      last_ = std::chrono::steady_clock::now();
+    }
   }
   template <class Agent>
   void on_end(Agent& agent) {
@@ -230,6 +269,8 @@ class PeriodicCheckpoint {
  private:
   std::filesystem::path dir_;
   Index every_;
+  double max_seconds_;
+  std::chrono::steady_clock::time_point last_{};
 };
 
 /// Stops training after `max_frames` frames or `max_seconds` of wall time (either may be 0 for

@@ -1,40 +1,20 @@
 // Checkpoints: the whole training state of an agent in one file, `<dir>/agent.bin`, replaced
 // atomically (written to a temporary file, flushed to disk, then renamed over the old one), so
-// a crash while saving leaves the previous checkpoint intact.
+// a crash or a full disk while saving leaves the previous checkpoint intact.
 #pragma once
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "hyperx/core/archive.hpp"
+#include "hyperx/core/files.hpp"
 #include "hyperx/train/fields.hpp"
 #include "hyperx/version.hpp"
 
-#if defined(__unix__) || defined(__APPLE__)
-#include <fcntl.h>
-#include <unistd.h>
-#endif
-
 namespace hyperx::train {
-
-namespace checkpoint_detail {
-
-/// Flushes a file (or directory) to disk where the platform allows it.
-inline void sync_path(const std::filesystem::path& p) {
-#if defined(__unix__) || defined(__APPLE__)
-  const int fd = ::open(p.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    (void)::fsync(fd);
-    ::close(fd);
-  }
-#else
-  (void)p;
-#endif
-}
-
-}  // namespace checkpoint_detail
 
 inline constexpr std::uint32_t kCheckpointFormat = 1;
 
@@ -46,33 +26,19 @@ inline std::filesystem::path checkpoint_file(const std::filesystem::path& dir) {
 /// Writes `agent`'s state to `dir`/agent.bin atomically (creating `dir`).
 template <class Agent>
 void save_checkpoint(const Agent& agent, const std::filesystem::path& dir) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  detail::require(!ec, "save_checkpoint: cannot create '", dir.string(), "': ", ec.message());
-  const fs::path final_path = checkpoint_file(dir);
-  const fs::path tmp = dir / "agent.bin.tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    detail::require(bool(out), "save_checkpoint: cannot write '", tmp.string(), "'");
-    ArchiveWriter ar(out);
-    std::uint32_t format = kCheckpointFormat;
-    std::string version = hyperx::version_string, config = to_json(agent.config());
-    std::uint64_t seed = agent.seed();
-    ar("format", format);
-    ar("version", version);
-    ar("config", config);
-    ar("seed", seed);
-    ar("agent", agent);
-    ar.finish();
-    out.flush();
-    detail::require(bool(out), "save_checkpoint: writing '", tmp.string(), "' failed (disk full?)");
-  }
-  checkpoint_detail::sync_path(tmp);
-  fs::rename(tmp, final_path, ec);
-  detail::require(!ec, "save_checkpoint: cannot rename '", tmp.string(), "' to '",
-                  final_path.string(), "': ", ec.message());
-  checkpoint_detail::sync_path(dir);
+  files::create_directories(dir);
+  std::ostringstream out(std::ios::binary);
+  ArchiveWriter ar(out);
+  std::uint32_t format = kCheckpointFormat;
+  std::string version = hyperx::version_string, config = to_json(agent.config());
+  std::uint64_t seed = agent.seed();
+  ar("format", format);
+  ar("version", version);
+  ar("config", config);
+  ar("seed", seed);
+  ar("agent", agent);
+  ar.finish();
+  files::write_atomically(checkpoint_file(dir), out.view());
 }
 
 /// True if `dir` holds a checkpoint.

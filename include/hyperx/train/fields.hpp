@@ -6,6 +6,8 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -127,6 +129,117 @@ void visit_fields(Config& c, Visitor&& v) {
     "anneal the bonuses to 0 over num_frames");
 }
 
+/// The valid range of a numeric field (of each entry of a list field): a size that fits a
+/// machine's memory, a count that finishes, a rate that is a rate. Fields not listed here are
+/// not numbers (flags, choices).
+struct FieldRange {
+  const char* name;
+  double lo, hi;
+};
+
+// The bounds are an order of magnitude or more beyond every preset and every configuration of
+// the reference; a value outside is a typo or an exponent too many.
+inline constexpr FieldRange field_ranges[] = {
+    {"num_frames", 1, 1e12},
+    {"num_processes", 1, 4096},
+    {"policy_num_steps", 1, 1e5},
+    {"max_rollouts_per_task", 1, 1000},
+    {"precollect_len", 0, 1e8},
+    {"num_vae_updates", 0, 1000},
+    {"eval_interval", 1, 1e9},
+    {"save_interval", 1, 1e9},
+    {"eval_tasks", 1, 1e5},
+    {"policy_state_embedding_dim", 1, 8192},
+    {"policy_latent_embedding_dim", 1, 8192},
+    {"policy_task_embedding_dim", 1, 8192},
+    {"policy_layers", 1, 8192},
+    {"policy_init_std", 1e-12, 1e3},
+    {"policy_gamma", 0, 1},
+    {"policy_tau", 0, 1},
+    {"norm_rew_clip_param", 1e-12, 1e12},
+    {"lr_policy", 1e-12, 1e3},
+    {"policy_eps", 1e-30, 1},
+    {"ppo_clip_param", 1e-12, 100},
+    {"policy_value_loss_coef", 0, 1e6},
+    {"policy_entropy_coef", 0, 1e6},
+    {"policy_max_grad_norm", 1e-12, 1e12},
+    {"ppo_num_epochs", 1, 1000},
+    {"ppo_num_minibatch", 1, 1e6},
+    {"action_embedding_size", 0, 8192},
+    {"state_embedding_size", 0, 8192},
+    {"reward_embedding_size", 0, 8192},
+    {"encoder_layers_before_gru", 1, 8192},
+    {"encoder_gru_hidden_size", 1, 8192},
+    {"encoder_layers_after_gru", 1, 8192},
+    {"latent_dim", 1, 4096},
+    {"tbptt_stepsize", 1, 1e6},
+    {"reward_decoder_layers", 1, 8192},
+    {"state_decoder_layers", 1, 8192},
+    {"task_decoder_layers", 1, 8192},
+    {"rew_loss_coeff", 0, 1e12},
+    {"state_loss_coeff", 0, 1e12},
+    {"task_loss_coeff", 0, 1e12},
+    {"kl_weight", 0, 1e12},
+    {"vae_subsample_elbos", 1, 1e6},
+    {"vae_subsample_decodes", 1, 1e6},
+    {"lr_vae", 1e-12, 1e3},
+    {"vae_batch_num_trajs", 1, 1e4},
+    {"size_vae_buffer", 1, 1e6},
+    {"layers_rpf_prior", 1, 8192},
+    {"layers_rpf_predictor", 1, 8192},
+    {"rpf_output_dim", 1, 8192},
+    {"rpf_init_weight_scale", 0, 1e6},
+    {"rpf_embedding_dim", 1, 8192},
+    {"rpf_ensemble_size", 1, 100},
+    {"rpf_beta", 0, 1e6},
+    {"rpf_aleatoric_noise", 0, 1e6},
+    {"lr_rpf", 1e-12, 1e3},
+    {"rpf_batch_size", 1, 1e7},
+    {"rpf_update_frequency", 1, 1e6},
+    {"size_rpf_buffer", 1, 1e8},
+    {"state_expl_idx", 0, 1e6},
+    {"intrinsic_rew_clip_rewards", 1e-12, 1e12},
+    {"weight_exploration_bonus_hyperstate", 0, 1e6},
+    {"weight_exploration_bonus_state", 0, 1e6},
+    {"weight_exploration_bonus_belief", 0, 1e6},
+    {"weight_exploration_bonus_vae_error", 0, 1e6},
+};
+
+/// The range of field `name`, or null for a field that is not a number.
+inline const FieldRange* range_of(std::string_view name) {
+  for (const FieldRange& r : field_ranges)
+    if (name == r.name) return &r;
+  return nullptr;
+}
+
+namespace field_range_detail {
+
+inline void check(const FieldRange& r, double v, const char* what = "") {
+  hyperx::detail::require(std::isfinite(v) && v >= r.lo && v <= r.hi, r.name,
+                          ": expected a value in [", r.lo, ", ", r.hi, "]", what, ", got ", v);
+}
+inline void check(const FieldRange& r, Index v) { check(r, double(v)); }
+inline void check(const FieldRange& r, const std::vector<Index>& v) {
+  for (const Index x : v) check(r, double(x), " for every entry");
+}
+template <class T>
+void check(const FieldRange& r, const std::optional<T>& v) {
+  if (v) check(r, *v);
+}
+template <class T>
+void check(const FieldRange&, const T&) {}  // flags and choices
+
+}  // namespace field_range_detail
+
+/// Throws hyperx::Error naming the first numeric field outside its range (field_ranges), with
+/// its value and the range: before anything is sized from the configuration.
+template <class Config>
+void check_ranges(const Config& c) {
+  visit_fields(c, [](const char* name, const auto& field, const char*) {
+    if (const FieldRange* r = range_of(name)) field_range_detail::check(*r, field);
+  });
+}
+
 namespace field_text {
 
 inline std::string trim(std::string_view s) {
@@ -245,6 +358,13 @@ inline std::string format(vae::Reduction v) {
   return v == vae::Reduction::Sum ? "\"sum\"" : "\"mean\"";
 }
 
+/// A range's bound for people: 4096, 1e+12, 1e-12.
+inline std::string format_bound(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 /// Edit distance, for "did you mean" suggestions.
 inline std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> d(b.size() + 1);
@@ -263,16 +383,20 @@ inline std::size_t edit_distance(std::string_view a, std::string_view b) {
 
 }  // namespace field_text
 
-/// One field's name, current value (as JSON) and documentation.
+/// One field's name, current value (as JSON), documentation and valid range ("" if it is not
+/// a number).
 struct FieldInfo {
-  std::string name, value, doc;
+  std::string name, value, doc, range;
 };
 
 /// Every field of `c`, in the table's order.
 inline std::vector<FieldInfo> describe(const AgentConfig& c) {
   std::vector<FieldInfo> out;
   visit_fields(c, [&](const char* name, const auto& field, const char* doc) {
-    out.push_back({name, field_text::format(field), doc});
+    std::string range;
+    if (const FieldRange* r = range_of(name))
+      range = "[" + field_text::format_bound(r->lo) + ", " + field_text::format_bound(r->hi) + "]";
+    out.push_back({name, field_text::format(field), doc, range});
   });
   return out;
 }
@@ -288,6 +412,7 @@ inline void set_field(AgentConfig& c, const std::string& key, const std::string&
     std::string t = text;
     if (t.size() >= 2 && t.front() == '"' && t.back() == '"') t = t.substr(1, t.size() - 2);
     field_text::parse(key, t, field);
+    if (const FieldRange* r = range_of(name)) field_range_detail::check(*r, field);
   });
   if (found) return;
   std::string best;

@@ -19,6 +19,17 @@
 
 namespace hyperx::train {
 
+/// A record holds the first observation and one per step (one more than its rewards), and an
+/// episode number per step; anything else is an error naming the record.
+inline void check_record(const EpisodeRecord& r, std::size_t index) {
+  detail::require(
+      r.observations.cols() == Index(r.rewards.size()) + 1 && r.episode.size() == r.rewards.size(),
+      "strategy metrics: record ", index, " has ", r.observations.cols(), " observations and ",
+      r.episode.size(), " episode numbers for ", r.rewards.size(),
+      " rewards; expected one observation more than rewards and "
+      "one episode number per reward");
+}
+
 /// climbed_first: share of meta-episodes that stand on the top (within hint_radius of the
 /// origin, where the observation reveals the treasure) before first finding the treasure (or
 /// without finding it); climbed: share that reach the top at all; found: share that find the
@@ -26,7 +37,9 @@ namespace hyperx::train {
 /// find it (NaN if none does).
 inline StrategyMetrics strategy_metrics(const env::TreasureMountain& e, const EvalReport& rep) {
   double climbed_first = 0, climbed = 0, found = 0, steps = 0;
-  for (const EpisodeRecord& r : rep.records) {
+  for (std::size_t i = 0; i < rep.records.size(); ++i) {
+    const EpisodeRecord& r = rep.records[i];
+    check_record(r, i);
     Index top = -1, treasure = -1;
     for (std::size_t t = 0; t < r.rewards.size(); ++t) {
       const auto pos = r.observations.col(Index(t) + 1).head(2);
@@ -72,7 +85,9 @@ inline StrategyMetrics strategy_metrics(const env::PointRobot& e, const EvalRepo
   for (const EpisodeRecord& r : rep.records)
     for (Index k : r.episode) episodes = std::max(episodes, k + 1);
   std::vector<double> found(static_cast<std::size_t>(episodes), 0.0);
-  for (const EpisodeRecord& r : rep.records) {
+  for (std::size_t i = 0; i < rep.records.size(); ++i) {
+    const EpisodeRecord& r = rep.records[i];
+    check_record(r, i);
     std::vector<bool> hit(static_cast<std::size_t>(episodes), false);
     for (std::size_t t = 0; t < r.rewards.size(); ++t) {
       const auto pos = r.observations.col(Index(t) + 1).head(2);

@@ -146,10 +146,7 @@ class SplitInputMlp {
         }
       }
     };
-    if (pool && S > 1)
-      pool->parallel_for(S, run_shard);
-    else
-      for (Index s = 0; s < S; ++s) run_shard(s, 0);
+    parallel_for(pool, S, run_shard);
     // The shards' results, added in shard order.
     double loss = 0;
     const nn::GradientTarget<Scalar> arena = first_->arena_gradient_target();

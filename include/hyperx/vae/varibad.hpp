@@ -248,9 +248,10 @@ class VariBad {
     }
     arena_->zero_grad();
     const ElboLosses losses = elbo(work_.batch, true);
-    detail::require(std::isfinite(losses.total), "VariBad::update: the ELBO loss is not finite (",
-                    losses.total, "; reward ", losses.reward, ", state ", losses.state, ", task ",
-                    losses.task, ", kl ", losses.kl, ")");
+    if (!std::isfinite(losses.total))
+      throw Diverged(detail::concat("VariBad::update: the ELBO loss is not finite (", losses.total,
+                                    "; reward ", losses.reward, ", state ", losses.state, ", task ",
+                                    losses.task, ", kl ", losses.kl, ")"));
     if (comm_)
       comm_->average(std::span<Scalar>(arena_->grads().data(), std::size_t(arena_->size())));
     adam_->step(arena_->values(), arena_->grads());

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "hyperx/core/error.hpp"
+#include "hyperx/core/files.hpp"
 
 namespace hyperx::viz {
 
@@ -207,33 +208,12 @@ inline std::vector<unsigned char> encode_png(const Image& image) {
   return png;
 }
 
-/// Writes the PNG via `path + ".tmp"` and a rename, so readers never see half a file; throws
-/// hyperx::Error naming the path when it cannot be written.
+/// Writes the PNG atomically (files::write_atomically: readers never see half a file, and a
+/// failed write leaves the old one); throws IoError naming the path when it cannot be written.
 inline void write_png(const Image& image, const std::string& path) {
   const std::vector<unsigned char> bytes = encode_png(image);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream file(tmp, std::ios::binary | std::ios::trunc);
-    detail::require(static_cast<bool>(file), "write_png: cannot write \"", path, "\": opening \"",
-                    tmp, "\" failed");
-    file.write(reinterpret_cast<const char*>(bytes.data()),
-               static_cast<std::streamsize>(bytes.size()));
-    file.close();
-    if (!file) {
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      throw Error(
-          detail::concat("write_png: cannot write \"", path, "\": writing \"", tmp, "\" failed"));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw Error(
-        detail::concat("write_png: cannot rename \"", tmp, "\" to \"", path, "\": ", ec.message()));
-  }
+  files::write_atomically(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 }  // namespace hyperx::viz

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hyperx/core/error.hpp"
+#include "hyperx/core/files.hpp"
 #include "hyperx/core/types.hpp"
 
 namespace hyperx::viz {
@@ -87,13 +88,8 @@ class Svg {
     return doc.str();
   }
 
-  /// Writes the picture; throws hyperx::Error when the file cannot be written.
-  void save(const std::string& path) const {
-    std::ofstream file(path);
-    detail::require(static_cast<bool>(file), "Svg::save: cannot open \"", path, "\" for writing");
-    file << str();
-    detail::require(static_cast<bool>(file), "Svg::save: writing \"", path, "\" failed");
-  }
+  /// Writes the picture atomically; throws IoError naming the file when it cannot be written.
+  void save(const std::string& path) const { files::write_atomically(path, str()); }
 
  private:
   [[nodiscard]] double px(double x) const { return (x - x0_) * scale_; }

@@ -1,0 +1,217 @@
+// What survives crashes, full disks and corrupt input: files replaced atomically, logs that
+// only grow by whole lines, write errors that name the file, the run-folder lock, archives
+// whose lengths and values are checked before they are trusted, and bounded thread pools.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <hyperx/core/archive.hpp>
+#include <hyperx/core/files.hpp>
+#include <hyperx/core/running_mean_std.hpp>
+#include <hyperx/core/thread_pool.hpp>
+#include <hyperx/optim/adam.hpp>
+
+#include "support/reseal.hpp"
+
+namespace hyperx {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::path(testing::TempDir()) / ("hyperx_hardening_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// The message of the hyperx::Error `f` throws ("no error" if none).
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+#define EXPECT_CONTAINS(text, part)                          \
+  EXPECT_NE(std::string(text).find(part), std::string::npos) \
+      << "'" << (text) << "' does not contain '" << (part) << "'"
+
+TEST(Files, AReplacedFileIsTheOldOrTheNewOneAndAFailureNamesIt) {
+  const fs::path dir = scratch("atomic");
+  const fs::path file = dir / "config.json";
+  files::write_atomically(file, "old\n");
+  files::write_atomically(file, "new\n");
+  EXPECT_EQ(read(file), "new\n");
+  EXPECT_FALSE(fs::exists(dir / "config.json.tmp"));
+  // The temporary file cannot be created (a directory of its name): the old file stays, and
+  // the error is an IoError naming the file.
+  fs::create_directories(dir / "config.json.tmp" / "x");
+  try {
+    files::write_atomically(file, "newer\n");
+    ADD_FAILURE() << "wrote through a directory";
+  } catch (const IoError& e) {
+    EXPECT_CONTAINS(e.what(), "config.json.tmp");
+  }
+  EXPECT_EQ(read(file), "new\n");
+  // A directory that cannot exist (its parent is a file).
+  EXPECT_CONTAINS(error_of([&] { files::create_directories(file / "run"); }),
+                  "cannot create the directory '" + (file / "run").string() + "'");
+  EXPECT_CONTAINS(error_of([&] { files::write_atomically(file / "x", "y"); }), "cannot write");
+}
+
+TEST(Files, ALogKeepsOnlyWholeLinesAndAFullDiskIsAnError) {
+  const fs::path dir = scratch("log");
+  const fs::path log = dir / "metrics.csv";
+  {
+    std::ofstream(log) << "iteration,frames\n2,400\n4,800\n6,12";  // cut short by a crash
+  }
+  files::filter_lines(log, [](std::string_view line, std::size_t) { return line != "4,800"; });
+  EXPECT_EQ(read(log), "iteration,frames\n2,400\n");
+  files::AppendFile f(log);
+  f.append("8,1600\n");
+  f.sync();
+  EXPECT_EQ(read(log), "iteration,frames\n2,400\n8,1600\n");
+  // /dev/full fails every write with ENOSPC: the error names the file and the reason.
+  if (fs::exists("/dev/full")) {
+    files::AppendFile full("/dev/full");
+    try {
+      full.append("1,2\n");
+      ADD_FAILURE() << "a write to /dev/full succeeded";
+    } catch (const IoError& e) {
+      EXPECT_CONTAINS(e.what(), "cannot write '/dev/full'");
+      EXPECT_CONTAINS(e.what(), "No space left on device");
+    }
+  }
+}
+
+TEST(Files, ALockedDirectoryRefusesASecondHolderNamingTheFirst) {
+  const fs::path dir = scratch("lock");
+  {
+    files::DirectoryLock first(dir);
+    const std::string message = error_of([&] { files::DirectoryLock second(dir); });
+    EXPECT_CONTAINS(message, "is in use by another process (PID " + std::to_string(::getpid()));
+  }
+  files::DirectoryLock again(dir);  // released with its holder
+}
+
+TEST(Archive, LengthsAreBoundedByTheFileBeforeAnythingIsAllocated) {
+  std::ostringstream out(std::ios::binary);
+  {
+    ArchiveWriter ar(out);
+    Matrix<double> m = Matrix<double>::Ones(3, 4);
+    ar("m", m);
+    ar.finish();
+  }
+  std::string bytes = out.str();
+  // The rows field of entry "m": after the magic, the name's length and name, the type code.
+  const std::size_t rows_at = sizeof detail::kArchiveMagic + 4 + 1 + 1;
+  const std::uint64_t huge = std::uint64_t(1) << 40;
+  std::memcpy(bytes.data() + rows_at, &huge, sizeof huge);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string message = error_of([&] {
+    std::istringstream in(bytes, std::ios::binary);
+    ArchiveReader ar(in);
+    Matrix<double> m;
+    ar("m", m);
+  });
+  EXPECT_CONTAINS(message, "checkpoint entry 'm': 1099511627776x4 elements do not fit");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
+}
+
+TEST(Archive, FlagsTrailingBytesAndImpossibleStatisticsAreRejected) {
+  RunningMeanStd rms(2);
+  rms.update(Matrix<double>::Random(2, 5));
+  bool flag = true;
+  std::ostringstream out(std::ios::binary);
+  {
+    ArchiveWriter ar(out);
+    ar("flag", flag);
+    ar("rms", rms);
+    ar.finish();
+  }
+  const std::string bytes = out.str();
+  const auto load = [](const std::string& b) {
+    return error_of([&] {
+      std::istringstream in(b, std::ios::binary);
+      ArchiveReader ar(in);
+      bool f = false;
+      RunningMeanStd r(2);
+      ar("flag", f);
+      ar("rms", r);
+      ar.finish();
+    });
+  };
+  EXPECT_EQ(load(bytes), "no error");
+  EXPECT_CONTAINS(load(test::reseal(bytes, "flag", std::uint8_t(255))),
+                  "'flag': a flag holds 255, expected 0 or 1");
+  EXPECT_CONTAINS(load(bytes + '\0'), "bytes after the checksum");
+  EXPECT_CONTAINS(load(bytes + bytes), "bytes after the checksum");
+  for (const double var : {-1.0, double(INFINITY), std::nan("")}) {
+    const double both[2] = {1.0, var};
+    EXPECT_CONTAINS(load(test::reseal(bytes, "rms.var", both, sizeof both)), "RunningMeanStd")
+        << var;
+  }
+  EXPECT_CONTAINS(load(test::reseal(bytes, "rms.count", -5.0)), "RunningMeanStd");
+}
+
+TEST(Archive, AnOptimizerWithAnImpossibleStepCountIsRejected) {
+  optim::Adam<float> adam(3);
+  Vector<float> x = Vector<float>::Ones(3), g = Vector<float>::Ones(3);
+  adam.step(x, g);
+  std::ostringstream out(std::ios::binary);
+  {
+    ArchiveWriter ar(out);
+    ar("adam", adam);
+    ar.finish();
+  }
+  const std::string bad = test::reseal(out.str(), "adam.t", (long long)(1) << 62);
+  const std::string message = error_of([&] {
+    std::istringstream in(bad, std::ios::binary);
+    ArchiveReader ar(in);
+    optim::Adam<float> b(3);
+    ar("adam", b);
+  });
+  EXPECT_CONTAINS(message, "Adam: the checkpoint holds a step count of 4611686018427387904");
+}
+
+TEST(ThreadPool, AnImpossibleThreadCountIsAnErrorNotAHang) {
+  EXPECT_CONTAINS(error_of([] { ThreadPool pool(100000); }),
+                  "ThreadPool: threads must be in [1, 1024], got 100000");
+  EXPECT_CONTAINS(error_of([] { ThreadPool pool(0); }), "got 0");
+  // A failing loop body is rethrown, and the pool stays usable.
+  ThreadPool pool(3);
+  EXPECT_CONTAINS(error_of([&] {
+                    pool.parallel_for(9, [](Index i) {
+                      if (i == 4) throw Error("body 4 failed");
+                    });
+                  }),
+                  "body 4 failed");
+  int sum = 0;
+  std::vector<int> parts(9, 0);
+  pool.parallel_for(9, [&](Index i) { parts[std::size_t(i)] = int(i); });
+  for (int v : parts) sum += v;
+  EXPECT_EQ(sum, 36);
+}
+
+}  // namespace
+}  // namespace hyperx
