@@ -11,6 +11,8 @@
 #include <hyperx/rl.hpp>
 #include <hyperx/vae.hpp>
 
+#include "support/errors.hpp"
+
 namespace hyperx {
 namespace {
 
@@ -31,19 +33,7 @@ void load(const std::string& bytes, T& x) {
   ar.finish();
 }
 
-/// The message of the hyperx::Error `f` throws ("no error" if none).
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
-}
-
-#define EXPECT_CONTAINS(text, part)                          \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) \
-      << "'" << (text) << "' does not contain '" << (part) << "'"
+using test::error_of;
 
 Matrix<float> uniform(Index rows, Index cols, Rng& rng) {
   Matrix<float> m(rows, cols);

@@ -21,6 +21,7 @@
 #include <hyperx/core/thread_pool.hpp>
 #include <hyperx/optim/adam.hpp>
 
+#include "support/errors.hpp"
 #include "support/reseal.hpp"
 
 namespace hyperx {
@@ -42,19 +43,7 @@ std::string read(const fs::path& p) {
   return s.str();
 }
 
-/// The message of the hyperx::Error `f` throws ("no error" if none).
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
-}
-
-#define EXPECT_CONTAINS(text, part)                          \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) \
-      << "'" << (text) << "' does not contain '" << (part) << "'"
+using test::error_of;
 
 TEST(Files, AReplacedFileIsTheOldOrTheNewOneAndAFailureNamesIt) {
   const fs::path dir = scratch("atomic");

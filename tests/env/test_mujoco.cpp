@@ -14,6 +14,7 @@
 #include <hyperx/env/vec_env.hpp>
 #include <hyperx/train/strategy.hpp>
 
+#include "support/errors.hpp"
 #include "support/vec_env_allocations.hpp"
 
 namespace hyperx {
@@ -30,14 +31,7 @@ static_assert(env::HasBelief<SparseHalfCheetahDir> && !env::HasBelief<HalfCheeta
 static_assert(!env::HasBelief<SparseAntGoal>);
 static_assert(env::SeedsNoise<SparseHalfCheetahDir> && env::SeedsNoise<SparseAntGoal>);
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
-}
+using test::error_of;
 
 double mass(const mjModel& m, const char* body) {
   return m.body_mass[mj_name2id(&m, mjOBJ_BODY, body)];
