@@ -20,14 +20,15 @@ int main(int argc, char** argv) {
       "rate where the environment defines one, and the return of the whole meta-episode.",
       "hyperx-eval"};
   std::string run;
-  long long tasks = 100;
+  std::string tasks_text = "100";
   std::uint64_t seed = 1;
   unsigned threads = 0;
   bool render = false;
   app.add_option("--run", run, "run directory written by hyperx-train")
       ->type_name("DIR")
       ->required();
-  app.add_option("--tasks", tasks, "number of fresh tasks (meta-episodes; default: 100)")
+  app.add_option("--tasks", tasks_text,
+                 "number of fresh tasks (meta-episodes; default: 100; 1e3 works too)")
       ->type_name("N");
   app.add_option("--seed", seed, "seed of the tasks (default: 1)")
       ->type_name("S")
@@ -49,7 +50,10 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
-    detail::require(tasks > 0, "--tasks: expected a positive number, got ", tasks);
+    Index tasks = 0;  // an integer, written as 1000 or 1e3 (as --frames)
+    train::field_text::parse("--tasks", tasks_text, tasks);
+    detail::require(tasks > 0 && tasks <= 1'000'000,
+                    "--tasks: expected a number of tasks in [1, 1e6], got ", tasks_text);
     const cli::RunInfo info = cli::read_run(run);
     cli::Options o;
     o.mode = cli::Options::Mode::evaluate;

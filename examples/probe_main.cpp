@@ -157,10 +157,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     const cli::RunInfo info = cli::read_run(run);
-    detail::require(info.env == "treasure_mountain",
-                    "hyperx-probe: expected a treasure_mountain run, '", run, "' is ", info.env);
-    detail::require(info.method == "hyperx", "hyperx-probe: expected a hyperx run, '", run, "' is ",
-                    info.method);
+    detail::require(info.env == "treasure_mountain", "expected a treasure_mountain run, '", run,
+                    "' is ", info.env);
+    detail::require(info.method == "hyperx", "expected a hyperx run, '", run, "' is ", info.method);
     return probe<HyperXAgent<env::TreasureMountain>>(info, run, task_seed);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hyperx-probe: %s\n", e.what());

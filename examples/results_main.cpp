@@ -19,6 +19,7 @@
 
 #include <CLI/CLI.hpp>
 #include <hyperx/core/error.hpp>
+#include <hyperx/core/files.hpp>
 #include <hyperx/train/fields.hpp>
 #include <hyperx/train/presets.hpp>
 #include <hyperx/viz/plot.hpp>
@@ -129,6 +130,15 @@ std::vector<std::string> reported(const Metrics& m) {
   return out;
 }
 
+/// A run's table cell: the mean of `name` over its last `n` evaluations.
+double recent_mean(const Metrics& m, const std::string& name, long long n) {
+  const std::vector<double> v = m.series(name);
+  const std::size_t k = std::min<std::size_t>(std::size_t(n), v.size());
+  double sum = 0;
+  for (std::size_t i = v.size() - k; i < v.size(); ++i) sum += v[i];
+  return k > 0 ? sum / double(k) : NAN;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,7 +175,7 @@ int main(int argc, char** argv) {
     std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) {
       return std::tie(a.env, a.label, a.seed) < std::tie(b.env, b.label, b.seed);
     });
-    fs::create_directories(out_dir);
+    hyperx::files::create_directories(out_dir);
     std::map<std::string, std::vector<const Run*>> by_env;
     for (const Run& r : runs) by_env[r.env].push_back(&r);
 
@@ -197,11 +207,25 @@ int main(int argc, char** argv) {
       // The table: one row per run; metrics averaged over its last N evaluations (one evaluation
       // of 16 tasks is noisy), frames and wall time of the last.
       const std::vector<std::string> cols = reported(list.front()->metrics);
+      // A --peak column must be there (a typo would silently drop it).
       std::vector<std::string> peak_cols;
-      for (const auto& p : peaks)
-        if (list.front()->metrics.column(p) >= 0) peak_cols.push_back(p);
+      for (const auto& p : peaks) {
+        if (list.front()->metrics.column(p) >= 0) {
+          peak_cols.push_back(p);
+          continue;
+        }
+        std::string names;
+        for (const auto& c : list.front()->metrics.columns)
+          names += (names.empty() ? "" : ", ") + c;
+        throw hyperx::Error("--peak " + p + ": " + env +
+                            "'s metrics.csv has no such column; it has " + names);
+      }
       std::cout << "### " << env << "\n\n![learning curves](" << png.filename().string()
-                << ")\n\n| method | seed | frames | wall time | evaluations |";
+                << ")\n\nCurves: every evaluation of each run (the meta-episode return; mean and "
+                   "min-max over seeds). Cells: the mean of each run's last "
+                << last_n << " evaluations"
+                << (peak_cols.empty() ? "" : "; peaks: the best single evaluation")
+                << ".\n\n| method | seed | frames | wall time | evaluations |";
       for (const auto& c : cols) std::cout << ' ' << c << " |";
       for (const auto& c : peak_cols) std::cout << " peak " << c << " (at frames) |";
       std::cout << "\n|---|---|---|---|---|";
@@ -214,13 +238,7 @@ int main(int argc, char** argv) {
           const int c = m.column(name);
           return c >= 0 && c < int(last.size()) ? last[std::size_t(c)] : NAN;
         };
-        const auto recent = [&](const std::string& name) {
-          const std::vector<double> v = m.series(name);
-          const std::size_t k = std::min<std::size_t>(std::size_t(last_n), v.size());
-          double sum = 0;
-          for (std::size_t i = v.size() - k; i < v.size(); ++i) sum += v[i];
-          return sum / double(k);
-        };
+        const auto recent = [&](const std::string& name) { return recent_mean(m, name, last_n); };
         std::cout << "| " << r->label << " | " << r->seed << " | " << count(cell("frames")) << " | "
                   << fixed(cell("wall_time") / 60, 1) << " min | " << m.rows.size() << " |";
         for (const auto& c : cols) std::cout << ' ' << fixed(recent(c)) << " |";
@@ -232,6 +250,26 @@ int main(int argc, char** argv) {
           for (std::size_t i = 1; i < v.size(); ++i)
             if (v[i] > v[best] || std::isnan(v[best])) best = i;
           std::cout << ' ' << fixed(v[best]) << " (" << count(frames[best]) << ") |";
+        }
+        std::cout << '\n';
+      }
+      // Over seeds: the mean and the standard deviation (n - 1) of the runs' cells, per method.
+      std::cout << "\n| method | seeds |";
+      for (const auto& c : cols) std::cout << ' ' << c << " (mean +- std) |";
+      std::cout << "\n|---|---|";
+      for (std::size_t i = 0; i < cols.size(); ++i) std::cout << "---|";
+      std::cout << '\n';
+      for (const auto& [method, rs] : by_method) {
+        std::cout << "| " << method << " | " << rs.size() << " |";
+        for (const auto& c : cols) {
+          std::vector<double> v;
+          for (const Run* r : rs) v.push_back(recent_mean(r->metrics, c, last_n));
+          double mean = 0, var = 0;
+          for (double x : v) mean += x / double(v.size());
+          for (double x : v) var += (x - mean) * (x - mean);
+          const double sd = v.size() > 1 ? std::sqrt(var / double(v.size() - 1)) : NAN;
+          std::cout << ' ' << fixed(mean) << (v.size() > 1 ? " +- " + fixed(sd) : std::string())
+                    << " |";
         }
         std::cout << '\n';
       }

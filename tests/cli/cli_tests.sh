@@ -332,7 +332,7 @@ bad_input)
   expect_error 2 "--run is required" "$EVAL"
   "$TRAIN" --frames 400 --set "${TINY[@]}" --out "$D" >/dev/null
   "$EVAL" --run "$D" --tasks 2 >/dev/null || fail "hyperx-eval failed on a good run"
-  expect_error 2 "--tasks: expected a positive number, got 0" "$EVAL" --run "$D" --tasks 0
+  expect_error 2 "--tasks: expected a number of tasks in \[1, 1e6\], got 0" "$EVAL" --run "$D" --tasks 0
   head -c 2000 "$D/checkpoint/agent.bin" >"$D/checkpoint/agent.bin.cut"
   mv "$D/checkpoint/agent.bin.cut" "$D/checkpoint/agent.bin"
   expect_error 2 "checkpoint" "$EVAL" --run "$D"
@@ -537,7 +537,8 @@ list)
 results)
   # Two seeds of HyperX and one run that changed one more field of the preset: the variant is
   # its own group in the curves and the table (the fields all runs changed are not named);
-  # --peak adds the best evaluation with its frames, and ignores a column no run has.
+  # --peak adds the best evaluation with its frames, and refuses a column no run has; a table
+  # over seeds gives each group's mean +- std.
   R=$WORK/runs
   rm -rf "$WORK"
   mkdir -p "$R"
@@ -547,8 +548,20 @@ results)
       --out "$R/${method}_${seed}${set:+_v}" --set "${TINY[@]}" ${set:+"$set"} >/dev/null ||
       fail "training $run exited with $?"
   done
-  out=$("$RESULTS" --runs "$R" --out "$WORK/pictures" --peak climbed_first --peak no_such) ||
+  out=$("$RESULTS" --runs "$R" --out "$WORK/pictures" --peak climbed_first) ||
     fail "hyperx-results exited with $?"
+  expect_error 2 "--peak no_such: treasure_mountain's metrics.csv has no such column; it has iteration, frames" \
+    "$RESULTS" --runs "$R" --out "$WORK/pictures" --peak climbed_first --peak no_such
+  expect_error 2 "cannot create the directory '$0/p'" "$RESULTS" --runs "$R" --out "$0/p"
+  grep -q "Cells: the mean of each run's last 3 evaluations" <<<"$out" || fail "cells not explained"
+  grep -Eq "^\| hyperx \| 2 \| -?[0-9.]+ \+- [0-9.]+ \|" <<<"$out" ||
+    fail "no mean +- std over the two seeds in: $out"
+  grep -Eq "^\| hyperx rew_loss_coeff=0.5 \| 1 \| -?[0-9.]+ \|" <<<"$out" ||
+    fail "no one-seed row in the table over seeds: $out"
+  # hyperx-eval: --tasks as --frames (1e1 is 10), never a fraction; a negative seed refused.
+  "$EVAL" --run "$R/hyperx_1" --tasks 1e1 | grep -q "evaluated 10 tasks" || fail "--tasks 1e1"
+  expect_error 2 "--tasks: expected an integer, got '2.5'" "$EVAL" --run "$R/hyperx_1" --tasks 2.5
+  expect_error 2 "--seed: expected a seed >= 0, got -1" "$EVAL" --run "$R/hyperx_1" --seed -1
   grep -q "^| method | seed | frames | wall time | evaluations | return_ep1 |" <<<"$out" ||
     fail "no table header in: $out"
   grep -q "| steps_to_treasure | peak climbed_first (at frames) |$" <<<"$out" ||
