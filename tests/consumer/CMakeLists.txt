@@ -4,3 +4,8 @@ project(hyperx_consumer LANGUAGES CXX)
 find_package(hyperx 0.1 CONFIG REQUIRED)
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE hyperx::hyperx)
+# The custom-environment example as a user builds it: from the installed package alone.
+if(DEFINED HYPERX_EXAMPLES_DIR)
+  add_executable(custom_environment ${HYPERX_EXAMPLES_DIR}/custom_environment.cpp)
+  target_link_libraries(custom_environment PRIVATE hyperx::hyperx)
+endif()
