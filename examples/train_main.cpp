@@ -265,12 +265,16 @@ int main(int argc, char** argv) {
         lock.emplace(o.dir);
         remove_stale_temporaries(o.dir);
       }
-      if (o.rank() == 0 &&
-          (fs::exists(o.dir / "config.json") || fs::exists(o.dir / "checkpoint"))) {
-        detail::require(overwrite, "'", o.dir.string(),
-                        "' already holds a run; continue it with --resume ", o.dir.string(),
-                        ", or pass --overwrite to start again");
-        remove_run_files(o.dir);
+      if (o.rank() == 0) {
+        // Any file of a run, even of one killed before its configuration was written.
+        bool holds_run = false;
+        for (const char* name : {"config.json", "checkpoint", "metrics.csv", "iterations.jsonl"})
+          holds_run = holds_run || fs::exists(o.dir / name);
+        if (holds_run && !overwrite) {
+          throw Error("'" + o.dir.string() + "' already holds a run; continue it with --resume " +
+                      o.dir.string() + ", or pass --overwrite to start again");
+        }
+        if (overwrite) remove_run_files(o.dir);
       }
     }
     return cli::run(o);

@@ -342,6 +342,27 @@ TEST(Agent, AResumedRunWritesTheSameMetrics) {
   EXPECT_EQ(without_wall_time(a_csv), without_wall_time(b_csv));
 }
 
+TEST(Agent, ANewRunRefusesToOverwriteAnotherRunsLog) {
+  const fs::path dir = scratch("foreign_log");
+  std::ofstream(dir / "metrics.csv") << "iteration,frames\n2,400\n";
+  train::AgentConfig c = small();
+  train::set_field(c, "num_frames=400");
+  HyperXAgent<env::TreasureMountain> a(c, 2);
+  train::CsvLog log(dir);
+  try {
+    a.train(log);
+    ADD_FAILURE() << "overwrote another run's metrics.csv";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("metrics.csv' holds another run's log"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(read(dir / "metrics.csv"), "iteration,frames\n2,400\n");  // untouched
+  HyperXAgent<env::TreasureMountain> b(c, 2);
+  train::CsvLog replace(dir, train::CsvLog::Existing::replace);
+  b.train(replace);
+  EXPECT_EQ(read(dir / "metrics.csv").rfind("iteration,frames,wall_time", 0), 0u);
+}
+
 TEST(Config, EveryNumericFieldHasARangeCheckedBeforeAnythingIsSized) {
   // The table names real fields, and every preset lies inside it.
   const std::vector<train::FieldInfo> fields = train::describe(presets::treasure_mountain());

@@ -89,16 +89,24 @@ inline bool trim_log(const std::filesystem::path& path, Index iteration, std::st
   return has_header;
 }
 
-/// Opens a run's log: a resumed run (iteration > 0) keeps what its checkpoint covers, a new
-/// one starts it empty.
+/// Whether a new run may replace a log that holds rows already.
+enum class Existing { refuse, replace };
+
+/// Opens a run's log: a resumed run (iteration > 0) keeps what its checkpoint covers; a new one
+/// starts it empty, and refuses (hyperx::Error) to replace another run's rows unless asked to.
 inline files::AppendFile open_log(const std::filesystem::path& path, Index iteration,
-                                  std::string_view header, bool* has_header = nullptr) {
+                                  std::string_view header, Existing existing,
+                                  bool* has_header = nullptr) {
   files::create_directories(path.parent_path());
   bool kept = false;
-  if (iteration > 0)
+  if (iteration > 0) {
     kept = trim_log(path, iteration, header);
-  else if (std::filesystem::exists(path) && std::filesystem::file_size(path) > 0)
+  } else if (std::filesystem::exists(path) && std::filesystem::file_size(path) > 0) {
+    detail::require(existing == Existing::replace, "'", path.string(),
+                    "' holds another run's log; a new run does not overwrite it (remove it, "
+                    "choose another folder, or construct the log with Existing::replace)");
     files::write_atomically(path, "");
+  }
   if (has_header) *has_header = kept;
   return files::AppendFile(path);
 }
@@ -112,7 +120,11 @@ inline files::AppendFile open_log(const std::filesystem::path& path, Index itera
 /// after its checkpoint, so the file is what an uninterrupted run writes.
 class CsvLog {
  public:
-  explicit CsvLog(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  using Existing = callbacks_detail::Existing;
+  /// A new run refuses to overwrite an existing metrics.csv with rows unless `existing` is
+  /// Existing::replace; a resumed one keeps the rows its checkpoint covers.
+  explicit CsvLog(std::filesystem::path dir, Existing existing = Existing::refuse)
+      : dir_(std::move(dir)), existing_(existing) {}
 
   [[nodiscard]] std::filesystem::path path() const { return dir_ / "metrics.csv"; }
 
@@ -122,7 +134,8 @@ class CsvLog {
     every_ = agent.config().run.save_interval;
     // The header comes with the first row (it names the evaluation's columns): a run stopped
     // before its first evaluation has none yet, nor has a file whose header was lost.
-    file_ = callbacks_detail::open_log(path(), agent.iteration(), "iteration,", &header_written_);
+    file_ = callbacks_detail::open_log(path(), agent.iteration(), "iteration,", existing_,
+                                       &header_written_);
   }
 
   template <class Agent>
@@ -190,20 +203,24 @@ class CsvLog {
   EvalReport pending_;
   bool has_pending_ = false, header_written_ = false;
   Index every_ = 1;
+  Existing existing_;
   files::AppendFile file_;
 };
 
 /// One JSON object per iteration into `<dir>/iterations.jsonl` (losses, bonus parts, phase
-/// timings); truncated to the checkpoint on resume like CsvLog.
+/// timings); truncated to the checkpoint on resume, and never overwriting another run's, like
+/// CsvLog.
 class JsonLines {
  public:
-  explicit JsonLines(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  using Existing = callbacks_detail::Existing;
+  explicit JsonLines(std::filesystem::path dir, Existing existing = Existing::refuse)
+      : dir_(std::move(dir)), existing_(existing) {}
   [[nodiscard]] std::filesystem::path path() const { return dir_ / "iterations.jsonl"; }
 
   template <class Agent>
   void on_begin(Agent& agent) {
     every_ = agent.config().run.save_interval;
-    file_ = callbacks_detail::open_log(path(), agent.iteration(), "");
+    file_ = callbacks_detail::open_log(path(), agent.iteration(), "", existing_);
   }
 
   template <class Agent>
@@ -234,6 +251,7 @@ class JsonLines {
  private:
   std::filesystem::path dir_;
   Index every_ = 1;
+  Existing existing_;
   files::AppendFile file_;
 };
 
