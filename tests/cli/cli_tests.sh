@@ -430,7 +430,7 @@ crash_safety)
   A=$WORK/A
   K=$WORK/K
   rm -rf "$A" "$K"
-  CRASH_FRAMES=16000  # 80 iterations, a checkpoint every 4
+  CRASH_FRAMES=80000  # 400 iterations, a checkpoint every 4: longer than 24 short launches
   "$TRAIN" --frames $CRASH_FRAMES --seed 4 --set "${TINY[@]}" --out "$A" >"$WORK/A.log"
   # The same files without what depends on the machine: wall times and seconds.
   same_run() {
