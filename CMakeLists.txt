@@ -68,6 +68,17 @@ target_include_directories(hyperx INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(hyperx INTERFACE Eigen3::Eigen)
 
+# ---- hyperx::native (opt-in, exported): the machine's vector units for a program built where
+# it runs. -march=native lets Eigen use AVX2/AVX-512 instead of SSE2 (the GEMMs run 2-4x faster);
+# with GCC 12, whose AVX-512 intrinsics trip -W(maybe-)uninitialized inside Eigen (GCC bug
+# 105593), those two warnings are off too.
+add_library(hyperx_native INTERFACE)
+add_library(hyperx::native ALIAS hyperx_native)
+set_target_properties(hyperx_native PROPERTIES EXPORT_NAME native)
+target_compile_options(hyperx_native INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-march=native>
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized;-Wno-uninitialized>)
+
 # ---- flags for the project's own targets (never exported) ---------------------------------
 add_library(hyperx_project_options INTERFACE)
 target_compile_options(hyperx_project_options INTERFACE
@@ -96,7 +107,7 @@ if(HYPERX_NATIVE AND HYPERX_GCC12_AVX512_WORKAROUND)
 endif()
 
 # ---- install + package config ------------------------------------------------------------
-install(TARGETS hyperx EXPORT hyperxTargets)
+install(TARGETS hyperx hyperx_native EXPORT hyperxTargets)
 install(DIRECTORY include/hyperx DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT hyperxTargets NAMESPACE hyperx:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/hyperx)
 configure_package_config_file(cmake/hyperxConfig.cmake.in

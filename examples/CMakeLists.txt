@@ -18,7 +18,8 @@ if(HYPERX_BUILD_TESTS)
 endif()
 
 # hyperx-custom-environment: an environment written outside the library, trained by HyperX,
-# checkpointed, resumed and evaluated (docs/custom-environment.md). Its test runs it briefly.
+# checkpointed, resumed, evaluated and deployed (docs/custom-environment.md). Its test runs it
+# briefly.
 add_executable(hyperx-custom-environment custom_environment.cpp)
 target_link_libraries(hyperx-custom-environment PRIVATE hyperx::hyperx hyperx_project_options)
 if(HYPERX_BUILD_TESTS)
@@ -26,7 +27,7 @@ if(HYPERX_BUILD_TESTS)
     COMMAND sh -c "\"$0\" --frames 4000 --out \"$1\" && echo 'exit status 0'"
       $<TARGET_FILE:hyperx-custom-environment> ${CMAKE_CURRENT_BINARY_DIR}/custom_environment)
   set_tests_properties(example.custom_environment PROPERTIES LABELS "example" TIMEOUT 120
-    PASS_REGULAR_EXPRESSION "resumed to [0-9]+ frames; on 100 fresh tasks:  episode 1 return -?[0-9.]+, success [0-9]+%  episode 2 .*exit status 0")
+    PASS_REGULAR_EXPRESSION "resumed to [0-9]+ frames; on 100 fresh tasks:  episode 1 return -?[0-9.]+, success [0-9]+%  episode 2 .*deployed, goal -5: return -?[0-9.]+, positions -?[0-9]+ .*deployed, goal \\+5: .*exit status 0")
 endif()
 
 # hyperx-train and hyperx-eval: the command-line trainer and evaluator. The agent templates

@@ -83,12 +83,14 @@ struct Options {
   std::filesystem::path dir;  ///< the run directory
   train::AgentConfig config;  ///< the flat configuration (a preset plus overrides)
   bool resume = false;        ///< train: continue from dir/checkpoint
+  double extend_to = 0;       ///< resume: extend the run to this many frames (0: as it was)
+  Index keep = 0;             ///< train: checkpoints kept besides the newest (and the best)
   std::string command;        ///< the command line, recorded in config.json
   /// The processes of a run under mpirun (null: one process); rank 0 writes the run folder.
   Communicator* communicator = nullptr;
   [[nodiscard]] int processes() const { return communicator ? communicator->size() : 1; }
   [[nodiscard]] int rank() const { return communicator ? communicator->rank() : 0; }
-  int run_processes = 1;  ///< resume and hyperx-eval: the processes the run was trained by
+  int run_processes = 1;  ///< resume: the processes the run was trained by
 
   // hyperx-eval
   Index eval_tasks = 100;
@@ -102,6 +104,7 @@ struct RunInfo {
   std::uint64_t seed = 1;
   unsigned threads = 1;
   int processes = 1;  ///< of a data-parallel run (mpirun -np K)
+  Index keep = 0;     ///< --keep: checkpoints kept besides the newest
   train::AgentConfig config;
 };
 
@@ -120,6 +123,12 @@ void write_run(const Options& o, const std::string& config_json);
 
 /// Adds the current time to config.json's "resumed" list.
 void note_resumed(const std::filesystem::path& dir);
+
+/// Records in config.json that the run was extended: its "config" becomes `config_json` (the
+/// agent's configuration with the new num_frames), and {"time", "num_frames"} joins its
+/// "extended" list.
+void note_extended(const std::filesystem::path& dir, const std::string& config_json,
+                   double num_frames);
 
 /// The per-environment drivers: train or evaluate `o.method` on that environment. They return
 /// the process's exit status and throw hyperx::Error for bad input.

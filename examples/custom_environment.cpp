@@ -1,5 +1,5 @@
-// An environment of your own trained by HyperX, checkpointed, resumed and evaluated: the
-// complete program docs/custom-environment.md walks through.
+// An environment of your own trained by HyperX, checkpointed, resumed, evaluated and deployed
+// (load_run, Actor): the complete program docs/custom-environment.md walks through.
 //
 //   hyperx-custom-environment [--frames N] [--out DIR]
 //
@@ -128,14 +128,37 @@ int main(int argc, char** argv) {
     }
     Agent agent(config, 1);
     hyperx::train::load_checkpoint(agent, out / "checkpoint");
-    hyperx::train::CsvLog log(out);
-    agent.train(log);
+    {
+      hyperx::train::CsvLog log(out);
+      hyperx::train::PeriodicCheckpoint checkpoint(out / "checkpoint");  // saves at the end too
+      agent.train(log, checkpoint);
+    }
     const hyperx::train::EvalReport report = agent.evaluate(100, /*seed=*/2);
     std::printf("resumed to %.0f frames; on 100 fresh tasks:", agent.frames());
     for (Index k = 0; k < report.episodes(); ++k)
       std::printf("  episode %ld return %.2f, success %.0f%%", long(k + 1),
                   report.episode_return(k).mean, 100 * report.success_rate(k));
     std::printf("\nmetrics: %s\n", (out / "metrics.csv").c_str());
+
+    // Deploy: the run folder back as an agent (its configuration and seed are in the
+    // checkpoint), and its policy walking a corridor step by step, updating its belief.
+    auto trained = hyperx::load_run<Agent>(out);
+    hyperx::Actor actor(*trained);  // deterministic actions, as evaluations take
+    hyperx::env::Bamdp<Corridor> corridor(Corridor{}, trained->config().run.max_rollouts_per_task);
+    for (double goal : {-5.0, 5.0}) {
+      Vector<double> observation = corridor.reset(Vector<double>::Constant(1, goal));
+      Index action = actor.reset(observation);
+      hyperx::env::BamdpStep step;
+      std::string path;
+      double total = 0;
+      do {
+        corridor.step(action, step);
+        total += step.reward;
+        path += step.done_mdp ? " |" : " " + std::to_string(long(step.observation(0)));
+        action = actor.act(step);
+      } while (!step.done);
+      std::printf("deployed, goal %+.0f: return %.2f, positions%s\n", goal, total, path.c_str());
+    }
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hyperx-custom-environment: %s\n", e.what());

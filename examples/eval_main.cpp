@@ -63,7 +63,6 @@ int main(int argc, char** argv) {
     o.threads = app.get_option("--threads")->count() > 0 ? threads : info.threads;
     cli::check_threads("--threads", o.threads);
     o.config = info.config;
-    o.run_processes = info.processes;
     o.dir = run;
     o.eval_tasks = Index(tasks);
     o.eval_seed = seed;

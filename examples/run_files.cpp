@@ -121,6 +121,7 @@ RunInfo read_run(const fs::path& dir) {
     if (j.contains("threads"))
       r.threads = integer("threads", 1, ThreadPool::max_threads).get<unsigned>();
     if (j.contains("processes")) r.processes = integer("processes", 1, 1e6).get<int>();
+    if (j.contains("keep")) r.keep = integer("keep", 0, 1e6).get<Index>();
   } catch (const json::exception& e) {
     throw Error("'" + file.string() + "': " + e.what());
   }
@@ -137,6 +138,7 @@ void write_run(const Options& o, const std::string& config_json) {
   j["seed"] = o.seed;
   j["threads"] = o.threads;
   j["processes"] = o.processes();
+  j["keep"] = o.keep;
   j["library_version"] = hyperx::version_string;
   j["compiler"] = compiler();
   j["cpu"] = cpu_model();
@@ -146,6 +148,14 @@ void write_run(const Options& o, const std::string& config_json) {
   j["config"] = json::parse(config_json);
   fs::create_directories(o.dir);
   write_json(o.dir / "config.json", j);
+}
+
+void note_extended(const fs::path& dir, const std::string& config_json, double num_frames) {
+  json j = parse_file(dir / "config.json");
+  j["config"] = json::parse(config_json);
+  if (!j.contains("extended") || !j["extended"].is_array()) j["extended"] = json::array();
+  j["extended"].push_back({{"time", utc_now()}, {"num_frames", num_frames}});
+  write_json(dir / "config.json", j);
 }
 
 void note_resumed(const fs::path& dir) {

@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   unsigned threads = 1;
   bool do_list = false, overwrite = false;
+  Index keep = 0;
   std::string env_names, method_names;
   for (const auto& p : presets::all()) env_names += (env_names.empty() ? "" : ", ") + p.name;
   for (const auto& m : cli::methods()) method_names += (method_names.empty() ? "" : ", ") + m.name;
@@ -185,8 +186,16 @@ int main(int argc, char** argv) {
                "start a new run in --out even if it holds one (its run files are replaced)");
   app.add_option("--resume", resume,
                  "continue the run in DIR from its checkpoint with its own configuration "
-                 "(not combinable with --env, --method, --frames, --seed, --set, --config, --out)")
+                 "(not combinable with --env, --method, --seed, --set, --config, --out); with "
+                 "--frames F, extend it to F frames in all (the bonuses' annealing and the "
+                 "learning-rate schedule then run over F)")
       ->type_name("DIR");
+  app.add_option("--keep", keep,
+                 "also keep the last K checkpoints (checkpoint/iteration_<n>/) and the one of the "
+                 "best evaluation (checkpoint/best/); default 0: the newest only, or the run's "
+                 "own with --resume")
+      ->type_name("K")
+      ->check(cli::non_negative("a count"));
   app.add_flag("--list", do_list,
                "print the environments, the methods and every configuration field with its "
                "default per preset, then exit");
@@ -195,6 +204,7 @@ int main(int argc, char** argv) {
       "  hyperx-train --env treasure_mountain --method hyperx --frames 2e6 --seed 1 --out runs/tm\n"
       "  hyperx-train --env point_robot --method varibad --set latent_dim=10 eval_interval=10\n"
       "  hyperx-train --resume runs/tm          # after a crash or Ctrl-C\n"
+      "  hyperx-train --resume runs/tm --frames 4e6   # train a finished run on, to 4e6 frames\n"
       "  hyperx-eval --run runs/tm --tasks 100  # evaluate the last checkpoint\n"
       "Exit status: 0 done, 2 invalid arguments or configuration or a file that cannot be\n"
       "written (the message names it), 3 training diverged (a non-finite loss, gradient or\n"
@@ -222,7 +232,7 @@ int main(int argc, char** argv) {
     if (!resume.empty()) {
       std::string conflicts;
       for (const char* name :
-           {"--env", "--method", "--frames", "--seed", "--set", "--config", "--out", "--overwrite"})
+           {"--env", "--method", "--seed", "--set", "--config", "--out", "--overwrite"})
         if (app.get_option(name)->count() > 0) conflicts += std::string(" ") + name;
       detail::require(conflicts.empty(), "--resume continues a run with the configuration in ",
                       (fs::path(resume) / "config.json").string(), "; it cannot be combined with",
@@ -239,7 +249,16 @@ int main(int argc, char** argv) {
       o.method = run.method;
       o.seed = run.seed;
       if (app.get_option("--threads")->count() == 0) o.threads = run.threads;
-      o.config = run.config;
+      o.keep = app.get_option("--keep")->count() > 0 ? keep : run.keep;
+      // The checkpoint's own configuration: config.json may lag behind it (an extension
+      // interrupted between the two).
+      o.config =
+          train::from_json(train::read_checkpoint_header(fs::path(resume) / "checkpoint").config);
+      if (!frames.empty()) {
+        train::AgentConfig extended = o.config;
+        train::set_field(extended, "num_frames", frames);
+        o.extend_to = extended.run.num_frames;
+      }
       o.dir = resume;
       o.resume = true;
       o.run_processes = run.processes;
@@ -250,6 +269,7 @@ int main(int argc, char** argv) {
       o.env = env;
       o.method = method;
       o.seed = seed;
+      o.keep = keep;
       cli::check_method(method);
       o.config = presets::by_name(env, method);
       if (!config_file.empty()) cli::apply_json_config(o.config, config_file);

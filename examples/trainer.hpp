@@ -321,6 +321,19 @@ int train_agent(const Options& o) {
           "hyperx-train: resuming %s on %s (seed %llu) in %s at iteration %ld, %.0f frames\n",
           o.method.c_str(), o.env.c_str(), static_cast<unsigned long long>(o.seed), dir.c_str(),
           long(agent.iteration()), agent.frames());
+    if (o.extend_to > 0) {
+      // The checkpoint first (every rank its own), then config.json: a resume reads the
+      // configuration from the checkpoint, so a crash in between loses nothing.
+      const double before = agent.config().run.num_frames;
+      agent.extend(o.extend_to);
+      train::save_checkpoint(agent, checkpoint_dir);
+      if (lead) note_extended(dir, train::to_json(agent.config()), o.extend_to);
+      if (lead)
+        std::printf(
+            "hyperx-train: extended from %.4g to %.4g frames (the bonuses anneal and "
+            "the schedules run over the new length)\n",
+            before, o.extend_to);
+    }
   } else if (lead) {
     write_run(o, train::to_json(agent.config()));
     std::printf(
@@ -334,6 +347,7 @@ int train_agent(const Options& o) {
   std::fflush(stdout);
 
   train::PeriodicCheckpoint checkpoint(checkpoint_dir);
+  checkpoint.keep(o.keep);
   StopOnSignal stop{o.communicator};
   const double frames0 = agent.frames();
   const Index iterations0 = agent.iteration();
@@ -382,25 +396,13 @@ int train_agent(const Options& o) {
   return stop_signal != 0 ? 128 + int(stop_signal) : 0;
 }
 
-/// Rank 0 of a data-parallel run's K processes, alone: what loads and evaluates its checkpoint
-/// (the collectives do nothing: evaluating trains nothing).
-class LoneRank final : public Communicator {
- public:
-  explicit LoneRank(int processes) : processes_(processes) {}
-  [[nodiscard]] int size() const override { return processes_; }
-
- private:
-  int processes_;
-};
-
+/// Evaluates the run's checkpoint: the agent comes back with load_run (its configuration and
+/// seed from the checkpoint; rank 0 of a data-parallel run under that run's layout).
 template <class Agent>
 int evaluate_agent(const Options& o) {
   using clock = std::chrono::steady_clock;
-  LoneRank lone(o.run_processes);
-  Agent agent(
-      o.config, o.seed, typename Agent::env_type{},
-      AgentOptions{.threads = o.threads, .communicator = o.run_processes > 1 ? &lone : nullptr});
-  train::load_checkpoint(agent, o.dir / "checkpoint");
+  auto loaded = load_run<Agent>(o.dir, typename Agent::env_type{}, {.threads = o.threads});
+  Agent& agent = *loaded;
   detail::require(o.eval_tasks > 0, "--tasks: expected a positive number, got ", o.eval_tasks);
   const Index record = o.render ? std::min<Index>(8, o.eval_tasks) : 0;
   const auto t0 = clock::now();
@@ -408,7 +410,7 @@ int evaluate_agent(const Options& o) {
   const double secs = std::chrono::duration<double>(clock::now() - t0).count();
 
   std::printf("%s on %s (seed %llu): checkpoint at iteration %ld, %.0f frames\n", o.method.c_str(),
-              o.env.c_str(), static_cast<unsigned long long>(o.seed), long(agent.iteration()),
+              o.env.c_str(), static_cast<unsigned long long>(agent.seed()), long(agent.iteration()),
               agent.frames());
   std::printf("evaluated %ld tasks (seed %llu), %ld episode%s each, deterministic actions, in %s\n",
               long(rep.tasks()), static_cast<unsigned long long>(o.eval_seed), long(rep.episodes()),

@@ -66,7 +66,7 @@ target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 # agent: configuration by name, compositions, determinism, checkpoints and resume, metrics;
 # the baselines (RL2, Humplik et al.) and their gradients.
 # ... and that one iteration allocates nothing once warmed up (every preset and method).
-hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp
+hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp agent/test_deploy.cpp
   agent/test_no_allocation.cpp support/alloc_counter.cpp)
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
@@ -91,7 +91,7 @@ add_test(NAME install_and_consume
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_check
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
-set_tests_properties(install_and_consume PROPERTIES LABELS "install" TIMEOUT 600)
+set_tests_properties(install_and_consume PROPERTIES LABELS "install" TIMEOUT 900)
 
 # concepts/: an Agent whose belief model, bonus, optimizer or environment lacks one member fails
 # to compile with the concept's one sentence naming it. Each case builds concepts/

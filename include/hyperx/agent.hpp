@@ -1,5 +1,5 @@
 // The HyperX / VariBAD agent in one include: the Agent template, the paper's compositions,
-// presets, callbacks and checkpoints.
+// presets, callbacks, checkpoints, load_run and the Actor that deploys a trained policy.
 //
 //   using Agent = hyperx::HyperXAgent<hyperx::env::TreasureMountain>;
 //   Agent agent(hyperx::presets::treasure_mountain(), /*seed=*/73);
@@ -11,10 +11,12 @@
 #include "hyperx/optim/adam.hpp"
 #include "hyperx/oracle/belief_oracle.hpp"
 #include "hyperx/rl2/rl2.hpp"
+#include "hyperx/train/actor.hpp"
 #include "hyperx/train/agent.hpp"
 #include "hyperx/train/callbacks.hpp"
 #include "hyperx/train/checkpoint.hpp"
 #include "hyperx/train/fields.hpp"
+#include "hyperx/train/load_run.hpp"
 #include "hyperx/train/presets.hpp"
 #include "hyperx/vae/varibad.hpp"
 

@@ -18,6 +18,7 @@ function(hyperx_cli_test name case)
 endfunction()
 
 hyperx_cli_test(cli_train_kill_resume kill_resume)
+hyperx_cli_test(cli_extend_keep extend_keep)
 hyperx_cli_test(cli_baselines baselines)
 hyperx_cli_test(cli_bad_input bad_input)
 hyperx_cli_test(cli_list list)

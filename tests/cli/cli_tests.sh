@@ -3,7 +3,8 @@
 # examples/CMakeLists.txt).
 #
 #   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
-#                kill_resume|baselines|bad_input|crash_safety|every_method|list|results|mujoco|mpi|sweep
+#                kill_resume|extend_keep|baselines|bad_input|crash_safety|every_method|list|results|
+#                mujoco|mpi|sweep
 #                <hyperx-results>
 #                [mpirun]
 set -euo pipefail
@@ -77,6 +78,41 @@ stop_at_first_row() {
 }
 
 case $CASE in
+extend_keep)
+  # A finished run extended with --resume --frames, keeping its last 2 checkpoints and the best.
+  E=$WORK/E
+  rm -rf "$E"
+  mkdir -p "$WORK"
+  "$TRAIN" --frames 4000 --seed 2 --set "${TINY[@]}" --out "$E" >"$WORK/E1.log"
+  grep -q "^done: 4000 frames" "$WORK/E1.log" || fail "run E did not finish: $(cat "$WORK/E1.log")"
+  grep -q '"keep": 0' "$E/config.json" || fail "config.json does not record --keep"
+  rows_before=$(rows "$E/metrics.csv")
+  cp "$E/config.json" "$WORK/E.config.before"
+  expect_error 2 "must exceed the 4000 frames trained" "$TRAIN" --resume "$E" --frames 4000
+  expect_error 2 "must exceed the 4000 frames trained" "$TRAIN" --resume "$E" --frames 2000
+  expect_error 2 "num_frames: expected a value in" "$TRAIN" --resume "$E" --frames 1e300
+  expect_error 2 "--keep: .*expected a count >= 0" "$TRAIN" --resume "$E" --keep -1
+  "$TRAIN" --resume "$E" --frames 8000 --keep 2 >"$WORK/E2.log"
+  grep -q "extended from 4000 to 8000 frames" "$WORK/E2.log" || fail "no extension line: $(cat "$WORK/E2.log")"
+  grep -q "^done: 8000 frames" "$WORK/E2.log" || fail "the extended run did not finish: $(cat "$WORK/E2.log")"
+  grep -q '"num_frames": 8000' "$E/config.json" || fail "config.json does not record the new length"
+  grep -q '"extended"' "$E/config.json" || fail "config.json does not record the extension"
+  [[ $(rows "$E/metrics.csv") -gt $rows_before ]] || fail "the extended run wrote no metrics rows"
+  # The last 2 checkpoints (save_interval 4: iterations 36 and 40 of 200 frames) and the best.
+  kept=$(cd "$E/checkpoint" && ls -d iteration_* best | sort | tr '\n' ' ')
+  [[ $kept == "best iteration_36 iteration_40 " ]] || fail "kept checkpoints: '$kept'"
+  [[ -s $E/checkpoint/best/evaluation.txt ]] || fail "best/evaluation.txt is missing"
+  grep -q "^meta_return " "$E/checkpoint/best/evaluation.txt" || fail "best/evaluation.txt has no return"
+  "$EVAL" --run "$E" --tasks 2 | grep -q "checkpoint at iteration 40, 8000 frames" ||
+    fail "hyperx-eval does not see the extended run"
+  # An extension interrupted after its checkpoint but before config.json: the checkpoint's
+  # configuration wins, so the run extends on from where it is.
+  cp "$WORK/E.config.before" "$E/config.json"
+  "$TRAIN" --resume "$E" --frames 8400 >"$WORK/E3.log"
+  grep -q "extended from 8000 to 8400 frames" "$WORK/E3.log" || fail "no second extension: $(cat "$WORK/E3.log")"
+  grep -q "^done: 8400 frames" "$WORK/E3.log" || fail "the second extension did not finish"
+  echo "ok: a finished run extends twice and keeps its last checkpoints and its best"
+  ;;
 kill_resume)
   A=$WORK/A
   B=$WORK/B

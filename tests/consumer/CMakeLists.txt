@@ -9,3 +9,9 @@ if(DEFINED HYPERX_EXAMPLES_DIR)
   add_executable(custom_environment ${HYPERX_EXAMPLES_DIR}/custom_environment.cpp)
   target_link_libraries(custom_environment PRIVATE hyperx::hyperx)
 endif()
+# The README's "Using the library" program, as the README writes it (check_install.cmake cuts it
+# out of README.md, with a shorter run and its own folder), with the opt-in hyperx::native.
+if(DEFINED HYPERX_README_SOURCE)
+  add_executable(readme ${HYPERX_README_SOURCE})
+  target_link_libraries(readme PRIVATE hyperx::hyperx hyperx::native)
+endif()

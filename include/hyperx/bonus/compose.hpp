@@ -271,6 +271,13 @@ class Annealed {
 
   [[nodiscard]] Inner& inner() { return inner_; }
   [[nodiscard]] double weight() const { return weight_; }
+  /// A new annealing horizon (a run extended to more frames): from the next update on,
+  /// w = 1 - frames / num_frames.
+  void set_num_frames(double num_frames) {
+    detail::require(num_frames > 0 && std::isfinite(num_frames),
+                    "Annealed::set_num_frames: expected a positive horizon, got ", num_frames);
+    num_frames_ = num_frames;
+  }
   static std::vector<std::string> part_names() {
     return compose_detail::append(Inner::part_names(), label);
   }

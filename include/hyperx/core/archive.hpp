@@ -262,6 +262,24 @@ class ArchiveReader {
     }
   }
 
+  /// The path of the next entry, without reading it ("" at the end of the archive, or when the
+  /// stream cannot go back): for a caller that must know what comes before it reads it.
+  [[nodiscard]] std::string next_path() {
+    const std::istream::pos_type here = in_.tellg();
+    if (here == std::istream::pos_type(-1)) return {};
+    std::uint32_t len = 0;
+    std::string path;
+    if (left_ >= sizeof len + sizeof(std::uint64_t) &&
+        in_.read(reinterpret_cast<char*>(&len), sizeof len) && len < (1u << 16) &&
+        len <= left_ - sizeof len) {
+      path.resize(len);
+      if (!in_.read(path.data(), len)) path.clear();
+    }
+    in_.clear();
+    in_.seekg(here);
+    return path;
+  }
+
   /// Verifies the checksum; throws if the archive was altered or has trailing entries.
   void finish() {
     const std::uint64_t expected = sum_.hash;

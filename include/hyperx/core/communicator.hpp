@@ -47,4 +47,16 @@ class Communicator {
   [[nodiscard]] virtual double seconds_spent() const { return 0; }
 };
 
+/// Rank 0 of a data-parallel run's K processes, alone: what evaluates or acts with that rank's
+/// checkpoint (the agent has the layout of one of K processes; every collective leaves its
+/// argument as it is, so it must not train: that needs all K processes).
+class LoneRank final : public Communicator {
+ public:
+  explicit LoneRank(int processes) : processes_(processes) {}
+  [[nodiscard]] int size() const override { return processes_; }
+
+ private:
+  int processes_;
+};
+
 }  // namespace hyperx

@@ -148,6 +148,13 @@ class Ppo {
         schedule_(config.lr, config.total_updates) {}
 
   [[nodiscard]] const PpoConfig& config() const { return config_; }
+  /// A new length of the learning-rate schedule (a run extended to more updates): from the
+  /// next update on, lr(k) = lr_0 (1 - k / total_updates).
+  void set_total_updates(long long total_updates) {
+    detail::require(total_updates > 0, "Ppo::set_total_updates: expected > 0, got ", total_updates);
+    config_.total_updates = total_updates;
+    schedule_ = optim::LinearSchedule(config_.lr, total_updates);
+  }
   [[nodiscard]] Optimizer& optimizer() { return adam_; }
   [[nodiscard]] long long updates() const { return updates_; }
 

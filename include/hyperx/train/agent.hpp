@@ -173,6 +173,7 @@ class Agent {
   [[nodiscard]] double elapsed() const { return elapsed_; }
   [[nodiscard]] bool done() const { return frames_ >= config_.run.num_frames; }
   [[nodiscard]] Encoder& belief_model() { return vae_; }
+  [[nodiscard]] const Encoder& belief_model() const { return vae_; }
   [[nodiscard]] rl::ActorCritic<Scalar>& policy() { return policy_; }
   [[nodiscard]] const rl::ActorCritic<Scalar>& policy() const { return policy_; }
   [[nodiscard]] BonusModel& bonus() { return bonus_; }
@@ -200,6 +201,43 @@ class Agent {
       ((stop = train::callback::iteration(callbacks, *this, stats) || stop), ...);
     }
     (train::callback::end(callbacks, *this), ...);
+  }
+
+  /// Extends the run to `num_frames` frames in all (more than it has trained, and at least its
+  /// current num_frames). The schedules tied to the run's length continue as if it had been
+  /// configured with `num_frames`: the bonuses' annealing weight becomes 1 - frames / num_frames
+  /// from the next update on (so a finished run's bonus, annealed to 0, comes back at
+  /// 1 - frames / num_frames), and with policy_anneal_lr the policy's learning rate follows
+  /// lr_0 (1 - k / K) for the new number of updates K. The configuration (config().run.num_frames)
+  /// changes with it: a checkpoint saved afterwards records the new length.
+  void extend(double num_frames) {
+    detail::require(
+        std::isfinite(num_frames) && num_frames > frames_ && num_frames >= config_.run.num_frames,
+        "extend: num_frames = ", num_frames, " must exceed the ", frames_,
+        " frames trained and the run's num_frames ", config_.run.num_frames);
+    if (const train::FieldRange* r = train::range_of("num_frames"))
+      train::field_range_detail::check(*r, num_frames);
+    train::AgentConfig c = config_;
+    c.run.num_frames = num_frames;
+    c = prepare(std::move(c), prototype_, processes());
+    config_ = std::move(c);
+    ppo_.set_total_updates(config_.ppo.total_updates);
+    train::visit_bonus(bonus_, [&](auto& part) {
+      if constexpr (requires { part.set_num_frames(num_frames); }) part.set_num_frames(num_frames);
+    });
+  }
+
+  /// The policy's inputs from observations, beliefs and tasks (one column per environment;
+  /// tasks only for a policy that reads them), into `in` (its storage reused).
+  void fill_inputs(rl::PolicyInput<Scalar>& in, const Matrix<double>& obs,
+                   const vae::Belief<Scalar>& b, const Matrix<double>& tasks) const {
+    const rl::PolicyConfig& pc = policy_.config();
+    if (pc.state.dim > 0) in.state = obs.template cast<Scalar>();
+    if (pc.latent.dim > 0) {
+      in.latent.resize(b.mean.rows() + b.logvar.rows(), b.mean.cols());
+      in.latent << b.mean, b.logvar;
+    }
+    if (pc.task.dim > 0) in.task = tasks.template cast<Scalar>();
   }
 
   /// The seed of the evaluation after the current iteration: fresh tasks each time, and the
@@ -570,17 +608,6 @@ class Agent {
     rl::PolicyInput<Scalar> in;
     fill_inputs(in, obs, b, tasks);
     return in;
-  }
-  /// The same into `in` (its storage reused).
-  void fill_inputs(rl::PolicyInput<Scalar>& in, const Matrix<double>& obs,
-                   const vae::Belief<Scalar>& b, const Matrix<double>& tasks) const {
-    const rl::PolicyConfig& pc = policy_.config();
-    if (pc.state.dim > 0) in.state = obs.template cast<Scalar>();
-    if (pc.latent.dim > 0) {
-      in.latent.resize(b.mean.rows() + b.logvar.rows(), b.mean.cols());
-      in.latent << b.mean, b.logvar;
-    }
-    if (pc.task.dim > 0) in.task = tasks.template cast<Scalar>();
   }
 
   void resize_batch(Index N, Index T) {

@@ -2,6 +2,8 @@
 // evaluation) and JSON lines (one object per iteration), periodic checkpoints, and a budget.
 #pragma once
 
+#include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -10,6 +12,7 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "hyperx/bonus/compose.hpp"
@@ -258,15 +261,48 @@ class JsonLines {
 /// Saves a checkpoint to `dir` every `every` iterations (0: the config's save_interval), at
 /// least every `max_seconds` of wall time (0: never by time; a kill then loses at most that
 /// much), and at the end. Runs of several processes save by iteration only: every process must
-/// checkpoint the same iteration.
+/// checkpoint the same iteration. `dir`/agent.bin is always the newest (what a resume loads);
+/// keep(k) also keeps the last k of them, each in `dir`/iteration_<n>/, and the one of the best
+/// evaluation so far (the highest mean meta-episode return) in `dir`/best/ with its figures in
+/// best/evaluation.txt. Every kept folder is a checkpoint folder: load_run and load_checkpoint
+/// take it. The best is kept by the process that evaluates (rank 0).
 class PeriodicCheckpoint {
  public:
   explicit PeriodicCheckpoint(std::filesystem::path dir, Index every = 0, double max_seconds = 600)
       : dir_(std::move(dir)), every_(every), max_seconds_(max_seconds) {}
 
+  /// Keeps the last `k` checkpoints and the best one besides the newest (0: the newest only).
+  PeriodicCheckpoint& keep(Index k) {
+    detail::require(k >= 0 && k <= 1'000'000, "PeriodicCheckpoint::keep: expected a count in ",
+                    "[0, 1e6], got ", k);
+    keep_ = k;
+    return *this;
+  }
+  [[nodiscard]] Index kept() const { return keep_; }
+
   template <class Agent>
   void on_begin(Agent&) {
     last_ = std::chrono::steady_clock::now();
+    // A resumed run keeps its best: only a better evaluation replaces it.
+    best_ = -INFINITY;
+    std::ifstream in(dir_ / "best" / "evaluation.txt");
+    std::string key;
+    double value = 0;
+    while (in >> key >> value)
+      if (key == "meta_return" && std::isfinite(value)) best_ = value;
+  }
+  template <class Agent>
+  void on_evaluation(Agent& agent, const EvalReport& report) {
+    if (keep_ == 0) return;
+    const double r = report.meta_return().mean;
+    if (!(r > best_)) return;
+    best_ = r;
+    save_checkpoint(agent, dir_ / "best");
+    std::ostringstream figures;
+    figures.precision(17);
+    figures << "iteration " << agent.iteration() << "\nframes " << agent.frames()
+            << "\nmeta_return " << r << "\n";
+    files::write_atomically(dir_ / "best" / "evaluation.txt", figures.str());
   }
   template <class Agent>
   void on_iteration(Agent& agent, const IterationStats& st) {
@@ -274,20 +310,41 @@ class PeriodicCheckpoint {
     const auto now = std::chrono::steady_clock::now();
     const bool late = max_seconds_ > 0 && agent.processes() == 1 &&
                       std::chrono::duration<double>(now - last_).count() >= max_seconds_;
-    if (st.iteration % every == 0 || late) {
-      save_checkpoint(agent, dir_);
-      last_ = std::chrono::steady_clock::now();
-    }
+    if (st.iteration % every == 0 || late) save(agent);
   }
   template <class Agent>
   void on_end(Agent& agent) {
-    save_checkpoint(agent, dir_);
+    save(agent);
   }
 
  private:
+  template <class Agent>
+  void save(Agent& agent) {
+    save_checkpoint(agent, dir_);
+    last_ = std::chrono::steady_clock::now();
+    if (keep_ == 0) return;
+    // A copy of the newest under its iteration, then the oldest beyond keep_ go.
+    namespace fs = std::filesystem;
+    const fs::path kept = dir_ / ("iteration_" + std::to_string(agent.iteration()));
+    files::create_directories(kept);
+    files::write_atomically(checkpoint_file(kept), files::read_all(checkpoint_file(dir_)));
+    std::vector<std::pair<Index, fs::path>> all;
+    for (const auto& e : fs::directory_iterator(dir_)) {
+      const std::string name = e.path().filename().string();
+      if (!e.is_directory() || name.rfind("iteration_", 0) != 0) continue;
+      Index n = -1;
+      const auto [end, ec] = std::from_chars(name.data() + 10, name.data() + name.size(), n);
+      if (ec == std::errc{} && end == name.data() + name.size()) all.emplace_back(n, e.path());
+    }
+    std::sort(all.begin(), all.end());
+    for (std::size_t i = 0; i + std::size_t(keep_) < all.size(); ++i) fs::remove_all(all[i].second);
+  }
+
   std::filesystem::path dir_;
   Index every_;
   double max_seconds_;
+  Index keep_ = 0;
+  double best_ = -INFINITY;
   std::chrono::steady_clock::time_point last_{};
 };
 

@@ -46,6 +46,61 @@ inline bool has_checkpoint(const std::filesystem::path& dir) {
   return std::filesystem::exists(checkpoint_file(dir));
 }
 
+/// What a checkpoint records of itself before the agent's state: enough to rebuild the agent
+/// that wrote it (see load_run).
+struct CheckpointHeader {
+  std::uint32_t format = 0;
+  std::string version;     ///< of the library that wrote it
+  std::string config;      ///< train::to_json of the agent's configuration
+  std::uint64_t seed = 0;  ///< the agent's seed
+  int processes = 1;       ///< of the data-parallel run that wrote it (1: one process)
+  int rank = 0;            ///< the writer's rank in that run
+};
+
+namespace checkpoint_detail {
+
+/// Reads the header entries of an open checkpoint; a file of another format throws naming both.
+inline CheckpointHeader read_header(ArchiveReader& ar, const std::filesystem::path& path) {
+  CheckpointHeader h;
+  ar("format", h.format);
+  detail::require(h.format == kCheckpointFormat, "load_checkpoint: '", path.string(),
+                  "' has format ", h.format, ", this library (", hyperx::version_string,
+                  ") reads format ", kCheckpointFormat,
+                  ": load it with the version that wrote it, or train anew");
+  ar("version", h.version);
+  ar("config", h.config);
+  ar("seed", h.seed);
+  return h;
+}
+
+inline std::ifstream open(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  detail::require(bool(in), "load_checkpoint: no checkpoint at '", path.string(), "'");
+  return in;
+}
+
+}  // namespace checkpoint_detail
+
+/// The header of `dir`/agent.bin (format, library version, configuration, seed and the
+/// processes of the run that wrote it), read without building an agent.
+inline CheckpointHeader read_checkpoint_header(const std::filesystem::path& dir) {
+  const std::filesystem::path path = checkpoint_file(dir);
+  std::ifstream in = checkpoint_detail::open(path);
+  ArchiveReader ar(in);
+  CheckpointHeader h = checkpoint_detail::read_header(ar, path);
+  // A process of a data-parallel run saves its place first (Agent::serialize).
+  if (ar.next_path() == "agent.processes") {
+    std::int64_t k = 0, r = 0;
+    ar("agent.processes", k);
+    ar("agent.rank", r);
+    detail::require(k >= 1 && k <= 1'000'000 && r >= 0 && r < k, "load_checkpoint: '",
+                    path.string(), "' claims rank ", r, " of ", k, " processes");
+    h.processes = int(k);
+    h.rank = int(r);
+  }
+  return h;
+}
+
 /// Restores `agent` from `dir`/agent.bin. The agent must have been built with the same
 /// configuration and seed; anything else throws hyperx::Error saying what differs, and a
 /// failed load leaves no half-restored state behind only if the caller discards the agent
@@ -53,18 +108,10 @@ inline bool has_checkpoint(const std::filesystem::path& dir) {
 template <class Agent>
 void load_checkpoint(Agent& agent, const std::filesystem::path& dir) {
   const std::filesystem::path path = checkpoint_file(dir);
-  std::ifstream in(path, std::ios::binary);
-  detail::require(bool(in), "load_checkpoint: no checkpoint at '", path.string(), "'");
+  std::ifstream in = checkpoint_detail::open(path);
   ArchiveReader ar(in);
-  std::uint32_t format = 0;
-  std::string version, config;
-  std::uint64_t seed = 0;
-  ar("format", format);
-  detail::require(format == kCheckpointFormat, "load_checkpoint: '", path.string(), "' has format ",
-                  format, ", this library reads format ", kCheckpointFormat);
-  ar("version", version);
-  ar("config", config);
-  ar("seed", seed);
+  const CheckpointHeader h = checkpoint_detail::read_header(ar, path);
+  const std::string& config = h.config;
   const std::string expected = to_json(agent.config());
   if (config != expected) {
     // Name the first field that differs.
@@ -79,8 +126,8 @@ void load_checkpoint(Agent& agent, const std::filesystem::path& dir) {
     throw Error("load_checkpoint: '" + path.string() +
                 "' was written with another configuration: saved" + saved + " vs now" + now);
   }
-  detail::require(seed == agent.seed(), "load_checkpoint: '", path.string(), "' has seed ", seed,
-                  ", the agent was built with seed ", agent.seed());
+  detail::require(h.seed == agent.seed(), "load_checkpoint: '", path.string(), "' has seed ",
+                  h.seed, ", the agent was built with seed ", agent.seed());
   ar("agent", agent);
   ar.finish();
 }

@@ -4,6 +4,7 @@
 // documented everywhere at once.
 #pragma once
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -441,6 +442,66 @@ inline std::string to_json(const AgentConfig& c, std::string_view indent = "  ")
   for (const FieldInfo& f : describe(c))
     s += ",\n" + std::string(indent) + "\"" + f.name + "\": " + f.value;
   return s + "\n}";
+}
+
+/// The inverse of to_json: the configuration a flat JSON object of fields describes (what a
+/// checkpoint records of its agent, and the "config" object of a run's config.json). Every key
+/// goes through set_field, so an unknown key, a malformed value or one out of its range throws
+/// hyperx::Error naming it; fields the object does not mention keep AgentConfig's defaults.
+inline AgentConfig from_json(std::string_view json) {
+  AgentConfig c;
+  std::size_t i = 0;
+  const auto fail = [&](const char* expected) {
+    throw Error(detail::concat("from_json: expected ", expected, " at offset ", i, " of '",
+                               json.substr(0, 60), json.size() > 60 ? "...'" : "'"));
+  };
+  const auto skip_space = [&] {
+    while (i < json.size() && std::isspace(static_cast<unsigned char>(json[i]))) ++i;
+  };
+  skip_space();
+  if (i == json.size() || json[i] != '{') fail("'{'");
+  ++i;
+  skip_space();
+  // An empty object, or pairs separated by ',' up to the closing '}'.
+  for (bool first = true; !(first && i < json.size() && json[i] == '}'); first = false) {
+    skip_space();
+    if (i == json.size() || json[i] != '"') fail("a quoted key");
+    const std::size_t key_end = json.find('"', i + 1);
+    if (key_end == std::string_view::npos) fail("the end of the key");
+    const std::string key(json.substr(i + 1, key_end - i - 1));
+    i = key_end + 1;
+    skip_space();
+    if (i == json.size() || json[i] != ':') fail("':' after the key");
+    ++i;
+    // The value runs to the next ',' or '}' outside brackets and quotes (flat fields only).
+    const std::size_t begin = i;
+    int depth = 0;
+    bool quoted = false;
+    for (; i < json.size(); ++i) {
+      const char ch = json[i];
+      if (ch == '"') quoted = !quoted;
+      if (quoted) continue;
+      if (ch == '[') ++depth;
+      if (ch == ']') --depth;
+      if (depth == 0 && (ch == ',' || ch == '}')) break;
+      if (ch == '{') fail("a flat value (no nested objects)");
+    }
+    if (i == json.size()) fail("',' or '}' after the value");
+    const std::string value = field_text::trim(json.substr(begin, i - begin));
+    if (key == "env_name") {
+      if (value.size() < 2 || value.front() != '"' || value.back() != '"')
+        fail("a quoted env_name");
+      c.env_name = value.substr(1, value.size() - 2);
+    } else {
+      set_field(c, key, value);
+    }
+    if (json[i] == '}') break;
+    ++i;  // the ','
+  }
+  ++i;
+  skip_space();
+  if (i != json.size()) fail("the end of the text after '}'");
+  return c;
 }
 
 }  // namespace hyperx::train
