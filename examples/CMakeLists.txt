@@ -41,6 +41,10 @@ add_library(hyperx_trainers STATIC
   train_point_robot.cpp
   run_files.cpp)
 target_include_directories(hyperx_trainers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# HyperX and VariBAD on the navigation tasks come compiled from hyperx::agents.
+if(TARGET hyperx_agents)
+  target_link_libraries(hyperx_trainers PUBLIC hyperx_agents)
+endif()
 target_link_libraries(hyperx_trainers
   PUBLIC hyperx::hyperx
   PRIVATE hyperx_project_options nlohmann_json::nlohmann_json)

@@ -67,3 +67,6 @@ using BeliefOracleNoBonusAgent =
     Agent<oracle::BeliefOracle<Scalar>, bonus::None<Scalar>, optim::Adam<Scalar>, Env>;
 
 }  // namespace hyperx
+
+// With hyperx::agents linked: the agents it holds compiled are not instantiated again here.
+#include "hyperx/prebuilt_agents.hpp"
