@@ -85,6 +85,7 @@ struct Options {
   bool resume = false;        ///< train: continue from dir/checkpoint
   double extend_to = 0;       ///< resume: extend the run to this many frames (0: as it was)
   Index keep = 0;             ///< train: checkpoints kept besides the newest (and the best)
+  bool tensorboard = false;   ///< train: TensorBoard event files in dir/tensorboard/
   std::string command;        ///< the command line, recorded in config.json
   /// The processes of a run under mpirun (null: one process); rank 0 writes the run folder.
   Communicator* communicator = nullptr;
@@ -103,8 +104,9 @@ struct RunInfo {
   std::string env, method;
   std::uint64_t seed = 1;
   unsigned threads = 1;
-  int processes = 1;  ///< of a data-parallel run (mpirun -np K)
-  Index keep = 0;     ///< --keep: checkpoints kept besides the newest
+  int processes = 1;         ///< of a data-parallel run (mpirun -np K)
+  Index keep = 0;            ///< --keep: checkpoints kept besides the newest
+  bool tensorboard = false;  ///< --tensorboard: event files in tensorboard/
   train::AgentConfig config;
 };
 

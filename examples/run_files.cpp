@@ -122,6 +122,11 @@ RunInfo read_run(const fs::path& dir) {
       r.threads = integer("threads", 1, ThreadPool::max_threads).get<unsigned>();
     if (j.contains("processes")) r.processes = integer("processes", 1, 1e6).get<int>();
     if (j.contains("keep")) r.keep = integer("keep", 0, 1e6).get<Index>();
+    if (j.contains("tensorboard")) {
+      detail::require(j["tensorboard"].is_boolean(), "'", file.string(),
+                      "': \"tensorboard\" must be true or false, got ", j["tensorboard"].dump());
+      r.tensorboard = j["tensorboard"].get<bool>();
+    }
   } catch (const json::exception& e) {
     throw Error("'" + file.string() + "': " + e.what());
   }
@@ -139,6 +144,7 @@ void write_run(const Options& o, const std::string& config_json) {
   j["threads"] = o.threads;
   j["processes"] = o.processes();
   j["keep"] = o.keep;
+  j["tensorboard"] = o.tensorboard;
   j["library_version"] = hyperx::version_string;
   j["compiler"] = compiler();
   j["cpu"] = cpu_model();

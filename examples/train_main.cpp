@@ -99,7 +99,7 @@ void remove_stale_temporaries(const fs::path& dir) {
 /// Files a run writes into its directory (what --overwrite removes; nothing else is touched).
 void remove_run_files(const fs::path& dir) {
   for (const char* name : {"config.json", "metrics.csv", "iterations.jsonl", "learning_curve.png",
-                           "checkpoint", "rollouts", "eval"}) {
+                           "checkpoint", "rollouts", "eval", "tensorboard"}) {
     std::error_code ec;
     fs::remove_all(dir / name, ec);
     if (ec)
@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   std::uint64_t seed = 1;
   unsigned threads = 1;
-  bool do_list = false, overwrite = false;
+  bool do_list = false, overwrite = false, tensorboard = false;
   Index keep = 0;
   std::string env_names, method_names;
   for (const auto& p : presets::all()) env_names += (env_names.empty() ? "" : ", ") + p.name;
@@ -196,6 +196,9 @@ int main(int argc, char** argv) {
                  "own with --resume")
       ->type_name("K")
       ->check(cli::non_negative("a count"));
+  app.add_flag("--tensorboard", tensorboard,
+               "also write TensorBoard event files to DIR/tensorboard/ (every metric, under the "
+               "reference's tags; a resumed run keeps writing them)");
   app.add_flag("--list", do_list,
                "print the environments, the methods and every configuration field with its "
                "default per preset, then exit");
@@ -250,6 +253,7 @@ int main(int argc, char** argv) {
       o.seed = run.seed;
       if (app.get_option("--threads")->count() == 0) o.threads = run.threads;
       o.keep = app.get_option("--keep")->count() > 0 ? keep : run.keep;
+      o.tensorboard = tensorboard || run.tensorboard;
       // The checkpoint's own configuration: config.json may lag behind it (an extension
       // interrupted between the two).
       o.config =
@@ -270,6 +274,7 @@ int main(int argc, char** argv) {
       o.method = method;
       o.seed = seed;
       o.keep = keep;
+      o.tensorboard = tensorboard;
       cli::check_method(method);
       o.config = presets::by_name(env, method);
       if (!config_file.empty()) cli::apply_json_config(o.config, config_file);

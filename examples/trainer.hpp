@@ -18,6 +18,7 @@
 #include <vector>
 
 #include <hyperx/agent.hpp>
+#include <hyperx/train/tensorboard.hpp>
 #include <hyperx/viz/plot.hpp>
 #include <hyperx/viz/scenes.hpp>
 
@@ -303,6 +304,23 @@ inline fs::path checkpoint_of(const fs::path& dir, int rank) {
   return rank == 0 ? dir / "checkpoint" : dir / "checkpoint" / ("rank" + std::to_string(rank));
 }
 
+/// train::TensorBoard when the run asked for it (--tensorboard), else nothing.
+struct OptionalTensorBoard {
+  std::optional<train::TensorBoard> tb;
+  template <class A>
+  void on_begin(A& a) {
+    if (tb) tb->on_begin(a);
+  }
+  template <class A>
+  void on_iteration(A& a, const train::IterationStats& st) {
+    if (tb) tb->on_iteration(a, st);
+  }
+  template <class A>
+  void on_evaluation(A& a, const train::EvalReport& r) {
+    if (tb) tb->on_evaluation(a, r);
+  }
+};
+
 template <class Agent>
 int train_agent(const Options& o) {
   using clock = std::chrono::steady_clock;
@@ -357,8 +375,10 @@ int train_agent(const Options& o) {
     train::Progress progress;
     train::CsvLog csv(dir);
     train::JsonLines jsonl(dir);
+    OptionalTensorBoard tensorboard;
+    if (o.tensorboard) tensorboard.tb.emplace(dir / "tensorboard");
     pictures.emplace(dir, o.method + " on " + o.env + ", seed " + std::to_string(o.seed));
-    agent.train(progress, csv, jsonl, checkpoint, *pictures, stop);
+    agent.train(progress, csv, jsonl, tensorboard, checkpoint, *pictures, stop);
   } else {
     agent.train(checkpoint, stop);
   }

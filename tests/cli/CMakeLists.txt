@@ -19,6 +19,8 @@ endfunction()
 
 hyperx_cli_test(cli_train_kill_resume kill_resume)
 hyperx_cli_test(cli_extend_keep extend_keep)
+hyperx_cli_test(cli_tensorboard tensorboard)
+set_tests_properties(cli_tensorboard PROPERTIES SKIP_RETURN_CODE 77)
 hyperx_cli_test(cli_baselines baselines)
 hyperx_cli_test(cli_bad_input bad_input)
 hyperx_cli_test(cli_list list)

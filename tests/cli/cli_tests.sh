@@ -3,7 +3,7 @@
 # examples/CMakeLists.txt).
 #
 #   cli_tests.sh <hyperx-train> <hyperx-eval> <scratch dir>
-#                kill_resume|extend_keep|baselines|bad_input|crash_safety|every_method|list|results|
+#                kill_resume|extend_keep|tensorboard|baselines|bad_input|crash_safety|every_method|list|results|
 #                mujoco|mpi|sweep
 #                <hyperx-results>
 #                [mpirun]
@@ -78,6 +78,66 @@ stop_at_first_row() {
 }
 
 case $CASE in
+tensorboard)
+  # --tensorboard: the event files read back by an independent reader (tools/read_tfevents.py:
+  # its own CRC-32C and protobuf decoding), against metrics.csv and iterations.jsonl.
+  command -v python3 >/dev/null || { echo "no python3: skipped"; exit 77; }
+  READER=$(cd "$(dirname "$0")/../.." && pwd)/tools/read_tfevents.py
+  T=$WORK/T
+  rm -rf "$T"
+  mkdir -p "$WORK"
+  "$TRAIN" --frames 2000 --seed 4 --set "${TINY[@]}" --tensorboard --out "$T" >"$WORK/T1.log"
+  grep -q '"tensorboard": true' "$T/config.json" || fail "config.json does not record --tensorboard"
+  files=("$T"/tensorboard/events.out.tfevents.*)
+  [[ ${#files[@]} == 1 && -s ${files[0]} ]] || fail "expected one event file, got: ${files[*]}"
+  python3 "$READER" "${files[0]}" >"$WORK/T.scalars" || fail "the event file does not read back"
+  grep -q "^file_version brain.Event:2$" "$WORK/T.scalars" || fail "no file_version event"
+  [[ $(grep -c "^frames " "$WORK/T.scalars") == 10 ]] || fail "expected 10 iterations of scalars"
+  [[ $(grep -c "^frames " "$WORK/T.scalars") == $(wc -l <"$T/iterations.jsonl") ]] ||
+    fail "one event per line of iterations.jsonl"
+  # Every evaluation's returns, per iteration and per frame, as metrics.csv has them.
+  python3 - "$T/metrics.csv" "$WORK/T.scalars" <<'PY' || fail "the event file and metrics.csv disagree"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+got = {}
+for line in open(sys.argv[2]):
+    tag, step, value = line.split()[:3] if len(line.split()) == 3 else (None, None, None)
+    if tag:
+        got[(tag, int(step))] = float(value)
+assert len(rows) == 5, len(rows)
+for r in rows:
+    it, frames = int(r["iteration"]), int(float(r["frames"]))
+    for key, tag in [("return_ep1", "return_avg_per_iter/episode_1"),
+                     ("return_ci95_ep1", "return_ci95_per_iter/episode_1"),
+                     ("meta_return", "return_avg_per_iter/meta_episode"),
+                     ("ppo_value_loss", "policy_losses/value_loss"),
+                     ("vae_kl", "vae_losses/kl"), ("rnd_loss", "rnd/loss"),
+                     ("bonus_total", "bonus/total")]:
+        if r[key] == "":
+            continue  # not a number this iteration: the event leaves it out too
+        want = float(r[key])
+        have = got[(tag, it)]
+        assert abs(have - want) <= 1e-6 * max(1.0, abs(want)), (tag, it, have, want)
+    assert abs(got[("return_avg_per_frame/episode_1", frames)] - float(r["return_ep1"])) <= 1e-6 * max(1.0, abs(float(r["return_ep1"])))
+print("ok:", len(rows), "evaluations and", len(got), "scalars agree")
+PY
+  # A flipped byte is found by the CRCs.
+  cp "${files[0]}" "$WORK/T.bad"
+  printf '\xff' | dd of="$WORK/T.bad" bs=1 seek=40 conv=notrunc 2>/dev/null
+  expect_error 1 "bad (length|data) CRC" python3 "$READER" "$WORK/T.bad"
+  # Stopped and resumed without the flag: the run keeps writing, into a new file that begins
+  # with a SessionLog START at the resumed iteration.
+  U=$WORK/U
+  rm -rf "$U"
+  stop_at_first_row "$U" "$WORK/U1.log" "$TRAIN" --frames 2000 --seed 4 --set "${TINY[@]}" \
+    --tensorboard --out "$U"
+  "$TRAIN" --resume "$U" >"$WORK/U2.log"
+  files=("$U"/tensorboard/events.out.tfevents.*)
+  [[ ${#files[@]} == 2 ]] || fail "expected a second event file after the resume: ${files[*]}"
+  resumed_at=$(python3 "$READER" "${files[@]}" | grep "^session_start " | cut -d' ' -f2)
+  [[ -n $resumed_at && $resumed_at -gt 0 ]] || fail "no session_start in the resumed file"
+  echo "ok: event files read back, agree with metrics.csv, and a resume starts a new session at $resumed_at"
+  ;;
 extend_keep)
   # A finished run extended with --resume --frames, keeping its last 2 checkpoints and the best.
   E=$WORK/E
