@@ -161,3 +161,15 @@ endif()
 if(HYPERX_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
+
+# ---- Python (optional): the module `hyperx` (python/), built on the trainers' agents ---------
+# Debian's pybind11-dev, python3-dev and python3-numpy. Without them everything else is built
+# and tested, and this says once what was left out.
+option(HYPERX_WITH_PYTHON "Build the Python module hyperx (Debian: pybind11-dev python3-dev python3-numpy)" ON)
+if(HYPERX_WITH_PYTHON AND NOT HYPERX_BUILD_EXAMPLES)
+  message(STATUS "hyperx: HYPERX_BUILD_EXAMPLES is OFF: leaving out the Python module (it is built on the trainers' agents)")
+elseif(HYPERX_WITH_PYTHON)
+  add_subdirectory(python)
+else()
+  message(STATUS "hyperx: HYPERX_WITH_PYTHON is OFF: leaving out the Python module")
+endif()

@@ -304,20 +304,26 @@ inline fs::path checkpoint_of(const fs::path& dir, int rank) {
   return rank == 0 ? dir / "checkpoint" : dir / "checkpoint" / ("rank" + std::to_string(rank));
 }
 
-/// train::TensorBoard when the run asked for it (--tensorboard), else nothing.
-struct OptionalTensorBoard {
-  std::optional<train::TensorBoard> tb;
+/// std::optional of a callback, as a callback (train::TensorBoard when the run asked for it,
+/// train::Progress when a caller wants it).
+template <class C>
+struct Maybe {
+  std::optional<C> c;
   template <class A>
   void on_begin(A& a) {
-    if (tb) tb->on_begin(a);
+    if (c) train::callback::begin(*c, a);
   }
   template <class A>
-  void on_iteration(A& a, const train::IterationStats& st) {
-    if (tb) tb->on_iteration(a, st);
+  bool on_iteration(A& a, const train::IterationStats& st) {
+    return c && train::callback::iteration(*c, a, st);
   }
   template <class A>
   void on_evaluation(A& a, const train::EvalReport& r) {
-    if (tb) tb->on_evaluation(a, r);
+    if (c) train::callback::evaluation(*c, a, r);
+  }
+  template <class A>
+  void on_end(A& a) {
+    if (c) train::callback::end(*c, a);
   }
 };
 
@@ -375,8 +381,8 @@ int train_agent(const Options& o) {
     train::Progress progress;
     train::CsvLog csv(dir);
     train::JsonLines jsonl(dir);
-    OptionalTensorBoard tensorboard;
-    if (o.tensorboard) tensorboard.tb.emplace(dir / "tensorboard");
+    Maybe<train::TensorBoard> tensorboard;
+    if (o.tensorboard) tensorboard.c.emplace(dir / "tensorboard");
     pictures.emplace(dir, o.method + " on " + o.env + ", seed " + std::to_string(o.seed));
     agent.train(progress, csv, jsonl, tensorboard, checkpoint, *pictures, stop);
   } else {
@@ -458,30 +464,39 @@ int drive(const Options& o) {
 
 }  // namespace driver_detail
 
+/// Calls `f.template operator()<A>()` with the agent type A of `method` on the environment
+/// Env (the compositions of hyperx/agent.hpp) and returns what it returns; throws
+/// hyperx::Error for an unknown method, or one the environment (named `env`) cannot have.
+template <class Env, class F>
+auto with_agent_type(const std::string& method, const std::string& env, F&& f) {
+  if (method == "hyperx") return f.template operator()<HyperXAgent<Env>>();
+  if (method == "varibad") return f.template operator()<VariBadAgent<Env>>();
+  if (method == "hyperx_hyper_only") return f.template operator()<HyperStateOnlyAgent<Env>>();
+  if (method == "hyperx_error_only") return f.template operator()<ErrorOnlyAgent<Env>>();
+  if (method == "varibad_state_novelty")
+    return f.template operator()<VariBadStateNoveltyAgent<Env>>();
+  if (method == "rl2") return f.template operator()<Rl2Agent<Env>>();
+  if (method == "humplik") return f.template operator()<HumplikAgent<Env>>();
+  if (method == "belief_oracle" || method == "belief_oracle_no_bonus") {
+    if constexpr (env::HasBelief<Env>) {
+      if (method == "belief_oracle") return f.template operator()<BeliefOracleAgent<Env>>();
+      return f.template operator()<BeliefOracleNoBonusAgent<Env>>();
+    } else {
+      throw Error("method " + method +
+                  ": needs an environment with an exact belief "
+                  "(sparse_cheetah_dir), got '" +
+                  env + "'");
+    }
+  }
+  check_method(method);  // throws, listing the names
+  throw Error("no agent for method '" + method + "'");
+}
+
 /// Trains or evaluates `o.method` on the environment Env.
 template <class Env>
 int run_on(const Options& o) {
-  using driver_detail::drive;
-  if (o.method == "hyperx") return drive<HyperXAgent<Env>>(o);
-  if (o.method == "varibad") return drive<VariBadAgent<Env>>(o);
-  if (o.method == "hyperx_hyper_only") return drive<HyperStateOnlyAgent<Env>>(o);
-  if (o.method == "hyperx_error_only") return drive<ErrorOnlyAgent<Env>>(o);
-  if (o.method == "varibad_state_novelty") return drive<VariBadStateNoveltyAgent<Env>>(o);
-  if (o.method == "rl2") return drive<Rl2Agent<Env>>(o);
-  if (o.method == "humplik") return drive<HumplikAgent<Env>>(o);
-  if (o.method == "belief_oracle" || o.method == "belief_oracle_no_bonus") {
-    if constexpr (env::HasBelief<Env>) {
-      if (o.method == "belief_oracle") return drive<BeliefOracleAgent<Env>>(o);
-      return drive<BeliefOracleNoBonusAgent<Env>>(o);
-    } else {
-      throw Error("--method " + o.method +
-                  ": needs an environment with an exact belief "
-                  "(sparse_cheetah_dir), got '" +
-                  o.env + "'");
-    }
-  }
-  check_method(o.method);  // throws, listing the names
-  return 2;
+  return with_agent_type<Env>(o.method, o.env,
+                              [&]<class A>() { return driver_detail::drive<A>(o); });
 }
 
 }  // namespace hyperx::cli

@@ -12,6 +12,7 @@ HYPERX_DEPS=(
   libcli11-dev              # the trainer CLI (examples/)
   libmujoco-dev             # the MuJoCo tasks (optional for the core headers)
   libopenmpi-dev openmpi-bin  # data-parallel training with mpirun (optional)
+  pybind11-dev python3-dev python3-numpy  # the Python module (optional)
 )
 
 missing=()

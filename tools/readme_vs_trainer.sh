@@ -13,7 +13,7 @@ FRAMES=${2:-240000}
 ROUNDS=${3:-3}
 WORK=$BUILD/readme_vs_trainer
 cmake -DSOURCE_DIR="$ROOT" -DBUILD_DIR="$BUILD" -DWORK_DIR="$WORK" -DCXX_COMPILER="${CXX:-c++}" \
-  -DREADME_FRAMES="$FRAMES" -P "$ROOT/tests/consumer/check_install.cmake" >"$WORK.build.log" 2>&1 ||
+  -DREADME_FRAMES="$FRAMES" -DREADME_HEADER_ONLY=ON -P "$ROOT/tests/consumer/check_install.cmake" >"$WORK.build.log" 2>&1 ||
   { cat "$WORK.build.log"; exit 1; }
 # The training frames/s of a program's last progress line.
 fps() { tr '\r' '\n' <"$1" | grep -a "frames .*/.* fps" | tail -n1 | grep -o '[0-9.]*k* fps'; }

@@ -13,6 +13,7 @@
 
 #include "support/agent_state.hpp"
 #include "support/reseal.hpp"
+#include "support/scratch.hpp"
 
 namespace hyperx {
 namespace {
@@ -32,21 +33,11 @@ train::AgentConfig small(train::AgentConfig c = presets::treasure_mountain()) {
   return c;
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("hyperx_agent_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path scratch(const std::string& name) { return test::scratch("agent_" + name); }
 
 using test::state_bytes;
 
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string read(const fs::path& p) { return test::read_file(p); }
 
 /// metrics.csv without its wall_time column (the only one that depends on the machine).
 std::string without_wall_time(const std::string& csv) {

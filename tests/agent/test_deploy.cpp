@@ -15,6 +15,7 @@
 
 #include "support/agent_state.hpp"
 #include "support/errors.hpp"
+#include "support/scratch.hpp"
 
 namespace hyperx {
 namespace {
@@ -48,12 +49,7 @@ train::AgentConfig small(train::AgentConfig c) {
   return c;
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("hyperx_deploy_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path scratch(const std::string& name) { return test::scratch("deploy_" + name); }
 
 TEST(Config, FromJsonInvertsToJsonForEveryPresetAndMethod) {
   for (const char* env :

@@ -11,10 +11,14 @@ if(DEFINED HYPERX_EXAMPLES_DIR)
 endif()
 # The README's "Using the library" program, as the README writes it (check_install.cmake cuts it
 # out of README.md, with a shorter run and its own folder), with the opt-in hyperx::native.
+# With hyperx::agents installed, the program gets its agent from that library (readme_prebuilt);
+# the header-only build (readme) is made without it, or when HYPERX_README_HEADER_ONLY asks
+# (tools/readme_vs_trainer.sh times both). custom_environment above is header-only in any case.
 if(DEFINED HYPERX_README_SOURCE)
-  add_executable(readme ${HYPERX_README_SOURCE})
-  target_link_libraries(readme PRIVATE hyperx::hyperx hyperx::native)
-  # ... and the same program with its agent from the compiled hyperx::agents.
+  if(HYPERX_README_HEADER_ONLY OR NOT TARGET hyperx::agents)
+    add_executable(readme ${HYPERX_README_SOURCE})
+    target_link_libraries(readme PRIVATE hyperx::hyperx hyperx::native)
+  endif()
   if(TARGET hyperx::agents)
     add_executable(readme_prebuilt ${HYPERX_README_SOURCE})
     target_link_libraries(readme_prebuilt PRIVATE hyperx::hyperx hyperx::agents)

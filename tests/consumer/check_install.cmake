@@ -24,6 +24,9 @@ foreach(part "int main()" "num_frames=2e6" "\"runs/tm\"" "\"runs/tm/checkpoint\"
     message(FATAL_ERROR "the README's program has no ${part}: ${program}")
   endif()
 endforeach()
+if(NOT DEFINED README_HEADER_ONLY)
+  set(README_HEADER_ONLY OFF)  # ON: also build the program header-only beside hyperx::agents
+endif()
 if(NOT DEFINED README_FRAMES)
   set(README_FRAMES 4800)
 endif()
@@ -33,11 +36,14 @@ file(WRITE ${WORK_DIR}/readme.cpp "${program}")
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/build
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CXX_COMPILER}
     -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DHYPERX_EXAMPLES_DIR=${SOURCE_DIR}/examples
-    -DHYPERX_README_SOURCE=${WORK_DIR}/readme.cpp)
+    -DHYPERX_README_SOURCE=${WORK_DIR}/readme.cpp
+    -DHYPERX_README_HEADER_ONLY=${README_HEADER_ONLY})
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/build --parallel 2)
 run(${WORK_DIR}/build/consumer)
 run(${WORK_DIR}/build/custom_environment --frames 1200 --out ${WORK_DIR}/custom_environment)
-run(${WORK_DIR}/build/readme)
+if(EXISTS ${WORK_DIR}/build/readme)
+  run(${WORK_DIR}/build/readme)
+endif()
 if(EXISTS ${WORK_DIR}/build/readme_prebuilt)
   file(REMOVE_RECURSE ${WORK_DIR}/readme_run)
   run(${WORK_DIR}/build/readme_prebuilt)

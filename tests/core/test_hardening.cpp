@@ -23,25 +23,16 @@
 
 #include "support/errors.hpp"
 #include "support/reseal.hpp"
+#include "support/scratch.hpp"
 
 namespace hyperx {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("hyperx_hardening_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path scratch(const std::string& name) { return test::scratch("hardening_" + name); }
 
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string read(const fs::path& p) { return test::read_file(p); }
 
 using test::error_of;
 
@@ -66,6 +57,24 @@ TEST(Files, AReplacedFileIsTheOldOrTheNewOneAndAFailureNamesIt) {
   EXPECT_CONTAINS(error_of([&] { files::create_directories(file / "run"); }),
                   "cannot create the directory '" + (file / "run").string() + "'");
   EXPECT_CONTAINS(error_of([&] { files::write_atomically(file / "x", "y"); }), "cannot write");
+}
+
+TEST(Files, ACopyIsWholeOrAbsentAndAFailureNamesTheFile) {
+  const fs::path dir = scratch("copy");
+  std::string big(3 * (1 << 20) + 17, '\0');  // three chunks and a piece
+  for (std::size_t i = 0; i < big.size(); ++i) big[i] = char((i * 131 + i / 7) & 0xFF);
+  files::write_atomically(dir / "agent.bin", big);
+  files::copy_atomically(dir / "agent.bin", dir / "copy.bin");
+  EXPECT_EQ(read(dir / "copy.bin"), big);
+  files::write_atomically(dir / "empty.bin", "");
+  files::copy_atomically(dir / "empty.bin", dir / "copy.bin");
+  EXPECT_EQ(read(dir / "copy.bin"), "");
+  EXPECT_CONTAINS(error_of([&] { files::copy_atomically(dir / "missing.bin", dir / "copy.bin"); }),
+                  "cannot read '" + (dir / "missing.bin").string() + "'");
+  EXPECT_EQ(read(dir / "copy.bin"), "");  // untouched
+  EXPECT_CONTAINS(error_of([&] { files::copy_atomically(dir / "agent.bin", dir / "no" / "x"); }),
+                  "cannot write");
+  EXPECT_FALSE(fs::exists(dir / "no"));
 }
 
 TEST(Files, ALogKeepsOnlyWholeLinesAndAFullDiskIsAnError) {

@@ -80,10 +80,12 @@ inline void sync_directory(const std::filesystem::path& dir) {
 #endif
 }
 
-/// Replaces `file` by `bytes` atomically: written to `file`.tmp, flushed, renamed over `file`,
-/// and the directory flushed. On any failure the temporary file is removed, `file` is as it
-/// was, and IoError names what failed.
-inline void write_atomically(const std::filesystem::path& file, std::string_view bytes) {
+/// Replaces `file` atomically by what `produce(put)` writes through `put(std::string_view)`:
+/// written to `file`.tmp, flushed, renamed over `file`, and the directory flushed. On any
+/// failure (produce's own included) the temporary file is removed, `file` is as it was, and
+/// the error (IoError naming what failed) propagates.
+template <class Produce>
+void replace_atomically(const std::filesystem::path& file, Produce&& produce) {
   namespace fs = std::filesystem;
   const fs::path tmp = fs::path(file) += ".tmp";
   const auto discard = [&] {
@@ -94,7 +96,7 @@ inline void write_atomically(const std::filesystem::path& file, std::string_view
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) detail::fail("write", tmp, errno);
   try {
-    detail::write_all(fd, bytes, tmp);
+    produce([&](std::string_view bytes) { detail::write_all(fd, bytes, tmp); });
     detail::fsync_fd(fd, tmp);
   } catch (...) {
     ::close(fd);
@@ -109,7 +111,14 @@ inline void write_atomically(const std::filesystem::path& file, std::string_view
 #else
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
+    try {
+      produce(
+          [&](std::string_view bytes) { out.write(bytes.data(), std::streamsize(bytes.size())); });
+    } catch (...) {
+      out.close();
+      discard();
+      throw;
+    }
     out.close();
     if (!out) {
       discard();
@@ -124,6 +133,26 @@ inline void write_atomically(const std::filesystem::path& file, std::string_view
     detail::fail(hyperx::detail::concat("rename '", tmp.string(), "' to"), file, ec.value());
   }
   sync_directory(file.parent_path());
+}
+
+/// Replaces `file` by `bytes` atomically (replace_atomically).
+inline void write_atomically(const std::filesystem::path& file, std::string_view bytes) {
+  replace_atomically(file, [&](const auto& put) { put(bytes); });
+}
+
+/// Copies `from` over `to` atomically (replace_atomically), 1 MiB at a time: a checkpoint is
+/// never held in memory whole.
+inline void copy_atomically(const std::filesystem::path& from, const std::filesystem::path& to) {
+  std::ifstream in(from, std::ios::binary);
+  if (!in) detail::fail("read", from, errno);
+  replace_atomically(to, [&](const auto& put) {
+    std::string chunk(std::size_t(1) << 20, '\0');
+    while (in) {
+      in.read(chunk.data(), std::streamsize(chunk.size()));
+      if (in.bad()) detail::fail("read", from, errno);
+      put(std::string_view(chunk.data(), std::size_t(in.gcount())));
+    }
+  });
 }
 
 /// The whole content of `file` ("" if it does not exist).

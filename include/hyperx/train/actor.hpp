@@ -74,6 +74,7 @@ class Actor {
                       task.size());
       task_ = task;
     }
+    check_observation("Actor::reset", observation);
     const auto& model = agent_.belief_model();
     hidden_ = Matrix<Scalar>::Zero(model.hidden_size(), 1);
     if constexpr (train::HasStepWorkspace<Model>)
@@ -116,8 +117,8 @@ class Actor {
     detail::require(observation.allFinite(), who, ": the observation is not finite");
   }
 
+  /// The action for a checked observation and the current belief.
   Action choose(const Vector<double>& observation) {
-    check_observation("Actor", observation);
     state_ = observation;
     agent_.fill_inputs(in_, state_, belief_, task_);
     agent_.policy().act(in_, rng_, act_, cache_, options_.deterministic);

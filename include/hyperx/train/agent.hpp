@@ -215,9 +215,7 @@ class Agent {
         std::isfinite(num_frames) && num_frames > frames_ && num_frames >= config_.run.num_frames,
         "extend: num_frames = ", num_frames, " must exceed the ", frames_,
         " frames trained and the run's num_frames ", config_.run.num_frames);
-    if (const train::FieldRange* r = train::range_of("num_frames"))
-      train::field_range_detail::check(*r, num_frames);
-    train::AgentConfig c = config_;
+    train::AgentConfig c = config_;  // prepare() checks the new length against its range
     c.run.num_frames = num_frames;
     c = prepare(std::move(c), prototype_, processes());
     config_ = std::move(c);

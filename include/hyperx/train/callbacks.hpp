@@ -327,7 +327,7 @@ class PeriodicCheckpoint {
     namespace fs = std::filesystem;
     const fs::path kept = dir_ / ("iteration_" + std::to_string(agent.iteration()));
     files::create_directories(kept);
-    files::write_atomically(checkpoint_file(kept), files::read_all(checkpoint_file(dir_)));
+    files::copy_atomically(checkpoint_file(dir_), checkpoint_file(kept));
     std::vector<std::pair<Index, fs::path>> all;
     for (const auto& e : fs::directory_iterator(dir_)) {
       const std::string name = e.path().filename().string();

@@ -12,7 +12,6 @@
 // wire format directly, and the core keeps Eigen as its only dependency.
 #pragma once
 
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -21,6 +20,7 @@
 #include <string>
 #include <string_view>
 
+#include "hyperx/core/crc.hpp"
 #include "hyperx/core/files.hpp"
 #include "hyperx/train/report.hpp"
 
@@ -30,18 +30,8 @@ namespace tensorboard_detail {
 
 /// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), as the record format uses.
 inline std::uint32_t crc32c(std::string_view bytes) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0x82F63B78u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (unsigned char b : bytes) c = table[(c ^ b) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
+  return reflected_crc<0x82F63B78u>(reinterpret_cast<const unsigned char*>(bytes.data()),
+                                    bytes.size());
 }
 
 /// The record format's masked CRC: rotated right by 15 bits plus a constant.

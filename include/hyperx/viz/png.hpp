@@ -13,6 +13,7 @@
 #include <system_error>
 #include <vector>
 
+#include "hyperx/core/crc.hpp"
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/files.hpp"
 
@@ -120,18 +121,7 @@ class Image {
 
 /// CRC-32 (ISO-HDLC, as PNG chunks use); pass the previous result as `crc` to continue.
 inline std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc = 0) {
-  static constexpr auto table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t n = 0; n < 256; ++n) {
-      std::uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
-    }
-    return t;
-  }();
-  crc = ~crc;
-  for (std::size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
-  return ~crc;
+  return reflected_crc<0xEDB88320u>(data, size, crc);
 }
 
 /// Adler-32 (the zlib trailer); pass the previous result as `adler` to continue.
