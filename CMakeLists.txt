@@ -111,9 +111,11 @@ endif()
 
 # ---- flags for the project's own targets (never exported) ---------------------------------
 add_library(hyperx_project_options INTERFACE)
+# Release: -O3, but -O2 for the tests (targets with the property HYPERX_TEST), whose own speed
+# matters little and which compile a third faster (docs/performance.md, "Compile time").
 target_compile_options(hyperx_project_options INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Werror>
-  $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<CONFIG:Release>>:-O3>)
+  $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<CONFIG:Release>>:$<IF:$<BOOL:$<TARGET_PROPERTY:HYPERX_TEST>>,-O2,-O3>>)
 if(HYPERX_NATIVE)
   target_compile_options(hyperx_project_options INTERFACE -march=native)
 endif()

@@ -100,6 +100,10 @@ if(HYPERX_BUILD_TESTS)
   target_include_directories(hyperx_fuzz_loaders PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(hyperx_fuzz_loaders PRIVATE hyperx::hyperx hyperx_project_options
     nlohmann_json::nlohmann_json)
+  # -O1, as sanitizer builds usually are: the driver is the largest translation unit of the
+  # build, and at -O3 under the sanitizers it took 4 minutes of CPU to compile (1.6 at -O1).
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_loaders.cpp PROPERTIES
+    COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU,Clang>:-O1>)
   if(HYPERX_HAVE_SANITIZERS AND NOT HYPERX_SANITIZE)
     target_compile_options(hyperx_fuzz_loaders PRIVATE ${HYPERX_SANITIZER_FLAGS})
     target_link_options(hyperx_fuzz_loaders PRIVATE -fsanitize=address,undefined)

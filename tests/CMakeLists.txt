@@ -7,6 +7,7 @@ include(GoogleTest)
 function(hyperx_add_test name)
   cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "LABELS")
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
+  set_target_properties(${name} PROPERTIES HYPERX_TEST ON)  # -O2 in Release (hyperx_project_options)
   target_link_libraries(${name} PRIVATE hyperx::hyperx hyperx_project_options GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
@@ -68,6 +69,11 @@ target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 # ... and that one iteration allocates nothing once warmed up (every preset and method).
 hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp agent/test_deploy.cpp
   agent/test_no_allocation.cpp support/alloc_counter.cpp)
+# HyperX and VariBAD on the navigation tasks come compiled from hyperx::agents (a third less to
+# compile; the tests then take its vector flags).
+if(TARGET hyperx_agents)
+  target_link_libraries(hyperx_agent_tests PRIVATE hyperx_agents)
+endif()
 
 # PyTorch fixtures (tests/data/*.json, written by tools/make_fixtures.py).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/test_torch_fixtures.cpp)
