@@ -38,7 +38,7 @@ endif()
 if(HYPERX_BUILD_TESTS)
   add_test(NAME python_module
     COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python/test_module.py
-      ${CMAKE_CURRENT_BINARY_DIR}/test_scratch)
+      ${CMAKE_CURRENT_BINARY_DIR}/test_scratch $<TARGET_FILE:hyperx-train>)
   set_tests_properties(python_module PROPERTIES LABELS "python" TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:hyperx_python>")
 endif()

@@ -1,12 +1,13 @@
 """The Python module end to end: build, train with Python callbacks, evaluate, save and load,
 act step by step, errors. Run by CTest (python_module) with the module on PYTHONPATH:
 
-    python3 tests/python/test_module.py <scratch dir>
+    python3 tests/python/test_module.py <scratch dir> [hyperx-train]
 """
 import math
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import threading
 import unittest
@@ -16,6 +17,7 @@ import numpy as np
 import hyperx
 
 SCRATCH = sys.argv.pop(1) if len(sys.argv) > 1 else "/tmp/hyperx_python_test"
+TRAINER = sys.argv.pop(1) if len(sys.argv) > 1 else None
 
 # A small agent: a few iterations of 4 x 30 steps (as the C++ deployment tests).
 SMALL = {
@@ -120,6 +122,28 @@ class Training(unittest.TestCase):
         np.testing.assert_array_equal(again["evaluations"]["return_ep1"], ev["return_ep1"])
         other = small(seed=4).train()
         self.assertFalse(np.array_equal(other["iterations"]["train_reward"], it["train_reward"]))
+
+    @unittest.skipUnless(TRAINER, "no hyperx-train given")
+    def test_the_same_run_as_hyperx_train(self):
+        """The module trains the agent hyperx-train trains: the same metrics.csv, bit for bit
+        (the wall-time column aside)."""
+        cli, py = scratch("cli_run"), scratch("py_run")
+        os.rmdir(cli)
+        subprocess.run([TRAINER, "--env", "treasure_mountain", "--method", "hyperx", "--seed", "5",
+                        "--frames", "24000", "--set", "eval_interval=2", "--out", cli],
+                       check=True, stdout=subprocess.DEVNULL)
+        hyperx.Agent("treasure_mountain", "hyperx", seed=5,
+                     config={"num_frames": 24000, "eval_interval": 2}).train(dir=py)
+
+        def without_wall_time(run):
+            with open(os.path.join(run, "metrics.csv")) as f:
+                rows = [line.rstrip("\n").split(",") for line in f]
+            column = rows[0].index("wall_time")
+            return [r[:column] + r[column + 1:] for r in rows]
+
+        ours = without_wall_time(py)
+        self.assertEqual(len(ours), 6)  # the header and 5 evaluations
+        self.assertEqual(ours, without_wall_time(cli))
 
     def test_a_callback_stops_training_and_its_exception_comes_through_after_the_checkpoint(self):
         agent = small(num_frames=6000)
