@@ -42,8 +42,13 @@ def by_frames(runs, metric):
     return dict(sorted(points.items()))
 
 
+def last_frames(programs):
+    """The frames of the last evaluation of any run."""
+    return max(row["frames"] for runs in programs.values() for rows in runs for row in rows)
+
+
 def window_table(programs, windows):
-    last = max(row["frames"] for rows in sum(programs.values(), []) for row in rows)
+    last = last_frames(programs)
     edges = [last * k / windows for k in range(windows + 1)]
     lines = ["| frames | program | seeds | evaluations | " + " | ".join(METRICS) + " |",
              "|---|---|--:|--:|" + "--:|" * len(METRICS)]
@@ -67,7 +72,7 @@ def svg_figure(programs, path):
     parts = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
              'font-family="sans-serif" font-size="12">' % (width, height * len(panels)),
              '<rect width="100%" height="100%" fill="white"/>']
-    xmax = max(row["frames"] for rows in sum(programs.values(), []) for row in rows)
+    xmax = last_frames(programs)
     for p, (metric, ylo, yhi) in enumerate(panels):
         top = p * height
         series = {name: by_frames(runs, metric) for name, runs in programs.items()}
