@@ -79,23 +79,19 @@ target_compile_options(hyperx_native INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-march=native>
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized;-Wno-uninitialized>)
 
-# ---- hyperx::agents (exported): HyperX and VariBAD on the navigation tasks, compiled once ----
+# ---- hyperx::agents (exported): every method on the navigation tasks, compiled once ----------
 # Programs that link it instantiate none of these agents again (include/hyperx/prebuilt_agents.hpp):
-# a translation unit that trains one compiles in half the time. Built for the machine it is built
-# on when HYPERX_NATIVE_EXAMPLES is on (then it brings hyperx::native: the program must be built
+# a translation unit that trains one compiles in half the time. One translation unit per
+# environment (its methods share most instantiations). Built for the machine it is built on
+# when HYPERX_NATIVE_EXAMPLES is on (then it brings hyperx::native: the program must be built
 # with the same vector flags as the library, or Eigen's alignment assumptions differ).
 option(HYPERX_BUILD_AGENTS "Build the hyperx::agents library of compiled agents" ${PROJECT_IS_TOP_LEVEL})
 if(HYPERX_BUILD_AGENTS)
   set(_prebuilt_sources)
   foreach(_env TreasureMountain MultiStageGridWorld SparsePointRobot)
-    foreach(_bonus HyperX None)
-      set(HYPERX_PREBUILT_BONUS ${_bonus})
-      set(HYPERX_PREBUILT_ENV ${_env})
-      set(HYPERX_PREBUILT_NAME "Agent<VariBad, ${_bonus}, Adam, ${_env}>")
-      configure_file(src/prebuilt/agent.cpp.in
-        ${PROJECT_BINARY_DIR}/prebuilt/${_bonus}_${_env}.cpp @ONLY)
-      list(APPEND _prebuilt_sources ${PROJECT_BINARY_DIR}/prebuilt/${_bonus}_${_env}.cpp)
-    endforeach()
+    set(HYPERX_PREBUILT_ENV ${_env})
+    configure_file(src/prebuilt/agents.cpp.in ${PROJECT_BINARY_DIR}/prebuilt/${_env}.cpp @ONLY)
+    list(APPEND _prebuilt_sources ${PROJECT_BINARY_DIR}/prebuilt/${_env}.cpp)
   endforeach()
   add_library(hyperx_agents STATIC ${_prebuilt_sources})
   add_library(hyperx::agents ALIAS hyperx_agents)

@@ -33,7 +33,7 @@ add_executable(hyperx_training_benchmarks training_fps.cpp
                                           ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
 target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_benchmark_options)
 target_include_directories(hyperx_training_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-# HyperX and VariBAD on the navigation tasks from hyperx::agents, where it has the benchmarks'
+# Every method on the navigation tasks from hyperx::agents, where it has the benchmarks'
 # vector flags (Eigen's alignment follows them).
 if(TARGET hyperx_agents AND (HYPERX_NATIVE_EXAMPLES OR HYPERX_NATIVE) AND HYPERX_NATIVE_BENCHMARKS)
   target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_agents)

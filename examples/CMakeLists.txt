@@ -41,7 +41,7 @@ add_library(hyperx_trainers STATIC
   train_point_robot.cpp
   run_files.cpp)
 target_include_directories(hyperx_trainers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-# HyperX and VariBAD on the navigation tasks come compiled from hyperx::agents.
+# Every method on the navigation tasks comes compiled from hyperx::agents.
 if(TARGET hyperx_agents)
   target_link_libraries(hyperx_trainers PUBLIC hyperx_agents)
 endif()

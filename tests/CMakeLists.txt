@@ -69,7 +69,7 @@ target_link_libraries(hyperx_bonus_tests PRIVATE nlohmann_json::nlohmann_json)
 # ... and that one iteration allocates nothing once warmed up (every preset and method).
 hyperx_add_test(hyperx_agent_tests agent/test_agent.cpp agent/test_baselines.cpp agent/test_deploy.cpp
   agent/test_no_allocation.cpp support/alloc_counter.cpp)
-# HyperX and VariBAD on the navigation tasks come compiled from hyperx::agents (a third less to
+# Every method on the navigation tasks comes compiled from hyperx::agents (a third less to
 # compile; the tests then take its vector flags).
 if(TARGET hyperx_agents)
   target_link_libraries(hyperx_agent_tests PRIVATE hyperx_agents)

@@ -12,6 +12,7 @@
 #include <hyperx/agent.hpp>
 
 #include "support/agent_state.hpp"
+#include "support/alloc_counter.hpp"
 #include "support/reseal.hpp"
 #include "support/scratch.hpp"
 
@@ -294,6 +295,30 @@ TEST(Agent, AFailedSaveLeavesThePreviousCheckpoint) {
   HyperXAgent<env::TreasureMountain> b(small(), 3);
   train::load_checkpoint(b, dir);
   EXPECT_EQ(b.iteration(), 1);
+}
+
+TEST(Agent, ASaveStreamsTheCheckpointWithoutACopyOfTheStateInMemory) {
+  // The archive goes to the file as it is serialised, through a 1 MiB buffer: a run whose
+  // state fills most of the memory can still save. At the preset's network sizes the file is
+  // several MiB; holding it whole would take at least one allocation of half of it.
+  if (!test::AllocationCounter::supported()) GTEST_SKIP() << "allocations are not counted here";
+  train::AgentConfig c = presets::treasure_mountain();
+  train::set_field(c, "precollect_len=0");
+  const fs::path dir = scratch("streamed");
+  HyperXAgent<env::TreasureMountain> a(c, 3);
+  std::size_t largest = 0;
+  {
+    test::AllocationCounter counter;
+    train::save_checkpoint(a, dir);
+    largest = counter.largest();
+  }
+  const auto bytes = std::size_t(fs::file_size(train::checkpoint_file(dir)));
+  ASSERT_GT(bytes, std::size_t(4) << 20) << "the test needs a checkpoint of several chunks";
+  EXPECT_LT(largest, bytes / 4) << "a save allocated " << largest << " bytes at once for a "
+                                << bytes << "-byte checkpoint";
+  HyperXAgent<env::TreasureMountain> b(c, 3);
+  train::load_checkpoint(b, dir);
+  EXPECT_EQ(state_bytes(a), state_bytes(b));
 }
 
 TEST(Agent, AResumedRunWritesTheSameMetrics) {

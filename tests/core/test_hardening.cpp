@@ -77,6 +77,81 @@ TEST(Files, ACopyIsWholeOrAbsentAndAFailureNamesTheFile) {
   EXPECT_FALSE(fs::exists(dir / "no"));
 }
 
+TEST(Files, AStreamedFileIsWrittenAChunkAtATimeAndAFailedWriteKeepsItsError) {
+  const fs::path dir = scratch("stream");
+  const fs::path file = dir / "agent.bin";
+  // Small writes that fill chunks, then one write larger than a chunk.
+  std::string expected;
+  const std::string big(std::size_t(5) << 19, 'b');  // 2.5 chunks
+  files::stream_atomically(file, [&](std::ostream& out) {
+    for (int i = 0; i < 200000; ++i) {
+      const std::string piece = std::to_string(i) + ",";
+      out << piece;
+      expected += piece;
+    }
+    out.write(big.data(), std::streamsize(big.size()));
+    expected += big;
+    out << "end";
+    expected += "end";
+  });
+  EXPECT_EQ(read(file), expected);
+  EXPECT_FALSE(fs::exists(dir / "agent.bin.tmp"));
+  // No chunk larger than the buffer, none empty, and every byte once, in order.
+  std::vector<std::size_t> sizes;
+  std::string sent;
+  const auto put = [&](std::string_view bytes) {
+    sizes.push_back(bytes.size());
+    sent.append(bytes);
+  };
+  {
+    files::PutStreambuf buffer(put);
+    std::ostream out(&buffer);
+    for (int i = 0; i < 300000; ++i) out << char('a' + i % 26);
+    out.flush();
+  }
+  ASSERT_EQ(sent.size(), 300000u);
+  EXPECT_EQ(sent[299999], char('a' + 299999 % 26));
+  for (const std::size_t n : sizes) {
+    EXPECT_GT(n, 0u);
+    EXPECT_LE(n, files::PutStreambuf<decltype(put)>::kChunk);
+  }
+  // The writer fails half way (a full disk, or its own error): the old file stays, the
+  // temporary file goes, and the error that comes out is the writer's, not a stream failure.
+  const auto full = [](std::string_view) -> void {
+    throw IoError("cannot write 'agent.bin.tmp': No space left on device");
+  };
+  {
+    files::PutStreambuf buffer(full);
+    std::ostream out(&buffer);
+    out.exceptions(std::ios::badbit);
+    EXPECT_CONTAINS(error_of([&] { out.write(big.data(), std::streamsize(big.size())); }),
+                    "No space left on device");
+  }
+  EXPECT_CONTAINS(error_of([&] {
+                    files::stream_atomically(file, [&](std::ostream& out) {
+                      out.write(big.data(), std::streamsize(big.size()));
+                      throw Error("the agent could not be serialised");
+                    });
+                  }),
+                  "could not be serialised");
+  EXPECT_EQ(read(file), expected);
+  EXPECT_FALSE(fs::exists(dir / "agent.bin.tmp"));
+  if (fs::exists("/dev/full")) {
+    // stream_atomically writes to a temporary file beside its target, so a full disk is
+    // simulated by the PutStreambuf above; /dev/full checks the same path through write(2).
+    files::AppendFile dev("/dev/full");
+    const auto to_dev = [&](std::string_view bytes) { dev.append(bytes); };
+    files::PutStreambuf buffer(to_dev);
+    std::ostream out(&buffer);
+    out.exceptions(std::ios::badbit);
+    EXPECT_CONTAINS(error_of([&] {
+                      out << "x";
+                      out.flush();
+                    }),
+                    "cannot write '/dev/full': No space left on device");
+  }
+}
+
 TEST(Files, ALogKeepsOnlyWholeLinesAndAFullDiskIsAnError) {
   const fs::path dir = scratch("log");
   const fs::path log = dir / "metrics.csv";

@@ -6,10 +6,15 @@
 
 namespace {
 std::atomic<std::size_t> allocations{0};
+std::atomic<std::size_t> largest{0};
 std::atomic<int> counting{0};
-void note() {
-  if (counting.load(std::memory_order_relaxed) > 0)
+void note(std::size_t bytes) {
+  if (counting.load(std::memory_order_relaxed) > 0) {
     allocations.fetch_add(1, std::memory_order_relaxed);
+    std::size_t seen = largest.load(std::memory_order_relaxed);
+    while (bytes > seen && !largest.compare_exchange_weak(seen, bytes, std::memory_order_relaxed)) {
+    }
+  }
 }
 }  // namespace
 
@@ -21,19 +26,19 @@ void* __libc_realloc(void*, std::size_t);
 void* __libc_memalign(std::size_t, std::size_t);
 
 void* malloc(std::size_t n) {
-  note();
+  note(n);
   return __libc_malloc(n);
 }
 void* calloc(std::size_t n, std::size_t size) {
-  note();
+  note(n * size);
   return __libc_calloc(n, size);
 }
 void* realloc(void* p, std::size_t n) {
-  note();
+  note(n);
   return __libc_realloc(p, n);
 }
 void* memalign(std::size_t alignment, std::size_t n) {
-  note();
+  note(n);
   return __libc_memalign(alignment, n);
 }
 }
@@ -43,10 +48,12 @@ namespace hyperx::test {
 
 AllocationCounter::AllocationCounter() {
   allocations.store(0);
+  largest.store(0);
   counting.fetch_add(1);
 }
 AllocationCounter::~AllocationCounter() { counting.fetch_sub(1); }
 std::size_t AllocationCounter::count() const { return allocations.load(); }
+std::size_t AllocationCounter::largest() const { return ::largest.load(); }
 bool AllocationCounter::supported() {
 #if defined(__GLIBC__)
   return true;

@@ -17,6 +17,8 @@ class AllocationCounter {
   AllocationCounter& operator=(const AllocationCounter&) = delete;
   /// Allocations since construction (by any thread).
   [[nodiscard]] std::size_t count() const;
+  /// The largest single request among them, in bytes.
+  [[nodiscard]] std::size_t largest() const;
   /// Whether allocations can be counted here (glibc).
   static bool supported();
 };

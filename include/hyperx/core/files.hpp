@@ -11,6 +11,8 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <ostream>
+#include <streambuf>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -133,6 +135,63 @@ void replace_atomically(const std::filesystem::path& file, Produce&& produce) {
     detail::fail(hyperx::detail::concat("rename '", tmp.string(), "' to"), file, ec.value());
   }
   sync_directory(file.parent_path());
+}
+
+/// A stream buffer that hands what is written through it to `put(std::string_view)` a chunk
+/// at a time (writes larger than a chunk pass straight through): an std::ostream over it
+/// writes a file of any size through a fixed 1 MiB of memory.
+template <class Put>
+class PutStreambuf final : public std::streambuf {
+ public:
+  static constexpr std::size_t kChunk = std::size_t(1) << 20;
+
+  explicit PutStreambuf(const Put& put) : put_(put), chunk_(kChunk, '\0') { reset(); }
+
+ protected:
+  int_type overflow(int_type ch) override {
+    drain();
+    if (!traits_type::eq_int_type(ch, traits_type::eof())) {
+      *pptr() = traits_type::to_char_type(ch);
+      pbump(1);
+    }
+    return traits_type::not_eof(ch);
+  }
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    if (std::size_t(n) < kChunk) return std::streambuf::xsputn(s, n);
+    drain();
+    put_(std::string_view(s, std::size_t(n)));
+    return n;
+  }
+  int sync() override {
+    drain();
+    return 0;
+  }
+
+ private:
+  void reset() { setp(chunk_.data(), chunk_.data() + chunk_.size()); }
+  void drain() {
+    const auto n = std::size_t(pptr() - pbase());
+    reset();  // before put_, which may throw: the chunk is then dropped, never sent twice
+    if (n > 0) put_(std::string_view(chunk_.data(), n));
+  }
+
+  const Put& put_;
+  std::string chunk_;
+};
+
+/// Replaces `file` atomically (replace_atomically) by what `write(std::ostream&)` writes. The
+/// bytes reach the file as they are written, never held in memory whole, so a file as large
+/// as the free memory can still be saved. A failed write throws its IoError out of the
+/// stream (badbit is an exception on it).
+template <class Write>
+void stream_atomically(const std::filesystem::path& file, Write&& write) {
+  replace_atomically(file, [&](const auto& put) {
+    PutStreambuf buffer(put);
+    std::ostream out(&buffer);
+    out.exceptions(std::ios::badbit);
+    write(out);
+    out.flush();
+  });
 }
 
 /// Replaces `file` by `bytes` atomically (replace_atomically).

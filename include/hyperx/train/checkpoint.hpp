@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
+#include <ostream>
 #include <string>
 
 #include "hyperx/core/archive.hpp"
@@ -23,22 +23,24 @@ inline std::filesystem::path checkpoint_file(const std::filesystem::path& dir) {
   return dir / "agent.bin";
 }
 
-/// Writes `agent`'s state to `dir`/agent.bin atomically (creating `dir`).
+/// Writes `agent`'s state to `dir`/agent.bin atomically (creating `dir`). The archive is
+/// streamed to the file as it is serialised: saving needs 1 MiB beside the agent, not a copy
+/// of its state (a large run's state can fill most of the memory).
 template <class Agent>
 void save_checkpoint(const Agent& agent, const std::filesystem::path& dir) {
   files::create_directories(dir);
-  std::ostringstream out(std::ios::binary);
-  ArchiveWriter ar(out);
-  std::uint32_t format = kCheckpointFormat;
-  std::string version = hyperx::version_string, config = to_json(agent.config());
-  std::uint64_t seed = agent.seed();
-  ar("format", format);
-  ar("version", version);
-  ar("config", config);
-  ar("seed", seed);
-  ar("agent", agent);
-  ar.finish();
-  files::write_atomically(checkpoint_file(dir), out.view());
+  files::stream_atomically(checkpoint_file(dir), [&](std::ostream& out) {
+    ArchiveWriter ar(out);
+    std::uint32_t format = kCheckpointFormat;
+    std::string version = hyperx::version_string, config = to_json(agent.config());
+    std::uint64_t seed = agent.seed();
+    ar("format", format);
+    ar("version", version);
+    ar("config", config);
+    ar("seed", seed);
+    ar("agent", agent);
+    ar.finish();
+  });
 }
 
 /// True if `dir` holds a checkpoint.
