@@ -88,9 +88,17 @@ target_compile_options(hyperx_native INTERFACE
 option(HYPERX_BUILD_AGENTS "Build the hyperx::agents library of compiled agents" ${PROJECT_IS_TOP_LEVEL})
 if(HYPERX_BUILD_AGENTS)
   set(_prebuilt_sources)
+  # hyperx_prebuilt_source(<env> <lists...>): prebuilt/<env>.cpp, instantiating the lists.
+  function(hyperx_prebuilt_source env include)
+    set(HYPERX_PREBUILT_ENV ${env})
+    set(HYPERX_PREBUILT_INCLUDE "${include}")
+    list(JOIN ARGN "\n" HYPERX_PREBUILT_LISTS)
+    configure_file(${PROJECT_SOURCE_DIR}/src/prebuilt/agents.cpp.in
+      ${PROJECT_BINARY_DIR}/prebuilt/${env}.cpp @ONLY)
+  endfunction()
   foreach(_env TreasureMountain MultiStageGridWorld SparsePointRobot)
-    set(HYPERX_PREBUILT_ENV ${_env})
-    configure_file(src/prebuilt/agents.cpp.in ${PROJECT_BINARY_DIR}/prebuilt/${_env}.cpp @ONLY)
+    hyperx_prebuilt_source(${_env} ""
+      "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, ${_env})")
     list(APPEND _prebuilt_sources ${PROJECT_BINARY_DIR}/prebuilt/${_env}.cpp)
   endforeach()
   add_library(hyperx_agents STATIC ${_prebuilt_sources})
@@ -102,6 +110,23 @@ if(HYPERX_BUILD_AGENTS)
   target_link_libraries(hyperx_agents PRIVATE $<BUILD_INTERFACE:hyperx_project_options>)
   if(HYPERX_NATIVE_EXAMPLES)
     target_link_libraries(hyperx_agents PUBLIC hyperx_native)
+  endif()
+  # The MuJoCo tasks' agents, for the project's trainers, tests and benchmarks (not installed:
+  # the package does not depend on MuJoCo).
+  if(HYPERX_HAVE_MUJOCO)
+    hyperx_prebuilt_source(SparseHalfCheetahDir "#include <hyperx/env/mujoco.hpp>"
+      "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, SparseHalfCheetahDir)"
+      "HYPERX_FOR_EACH_PREBUILT_ORACLE(HYPERX_DEFINE_AGENT, SparseHalfCheetahDir)")
+    hyperx_prebuilt_source(SparseAntGoal "#include <hyperx/env/mujoco.hpp>"
+      "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, SparseAntGoal)")
+    add_library(hyperx_mujoco_agents STATIC ${PROJECT_BINARY_DIR}/prebuilt/SparseHalfCheetahDir.cpp
+      ${PROJECT_BINARY_DIR}/prebuilt/SparseAntGoal.cpp)
+    target_link_libraries(hyperx_mujoco_agents PUBLIC hyperx mujoco::mujoco
+      PRIVATE hyperx_project_options)
+    target_compile_definitions(hyperx_mujoco_agents PUBLIC HYPERX_PREBUILT_MUJOCO_AGENTS)
+    if(HYPERX_NATIVE_EXAMPLES)
+      target_link_libraries(hyperx_mujoco_agents PUBLIC hyperx_native)
+    endif()
   endif()
 endif()
 

@@ -52,6 +52,10 @@ if(HYPERX_HAVE_MUJOCO)
     target_link_libraries(${target} PRIVATE mujoco::mujoco)
     target_compile_definitions(${target} PRIVATE HYPERX_HAVE_MUJOCO)
   endforeach()
+  if(TARGET hyperx_mujoco_agents AND (HYPERX_NATIVE_EXAMPLES OR HYPERX_NATIVE)
+     AND HYPERX_NATIVE_BENCHMARKS)
+    target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_mujoco_agents)
+  endif()
 endif()
 
 # Eigen GEMM against OpenBLAS sgemm at the same shapes: the evidence for not depending on an

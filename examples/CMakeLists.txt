@@ -54,6 +54,9 @@ if(HYPERX_HAVE_MUJOCO)
   target_sources(hyperx_trainers PRIVATE train_sparse_cheetah_dir.cpp train_sparse_ant_goal.cpp)
   target_link_libraries(hyperx_trainers PUBLIC mujoco::mujoco)
   target_compile_definitions(hyperx_trainers PUBLIC HYPERX_HAVE_MUJOCO)
+  if(TARGET hyperx_mujoco_agents)  # their agents, compiled once
+    target_link_libraries(hyperx_trainers PUBLIC hyperx_mujoco_agents)
+  endif()
 endif()
 
 # The trainer runs where it is built, like the benchmarks: -march=native lets Eigen use the

@@ -1,5 +1,5 @@
 # The Python module `hyperx`: bindings only; the agents come compiled from hyperx_trainers, so
-# that library and hyperx::agents are built as position-independent code for the shared module.
+# that library and the prebuilt agents (hyperx::agents, hyperx_mujoco_agents) are built as position-independent code for the shared module.
 #
 # Debian's interpreter is preferred (/usr/bin/python3, where python3-numpy installs numpy) over
 # another python3 earlier on PATH; -DPython_EXECUTABLE=... chooses one.
@@ -22,9 +22,11 @@ endif()
 message(STATUS "hyperx: Python ${Python_VERSION} and pybind11 ${pybind11_VERSION} found: building the Python module hyperx")
 
 set_target_properties(hyperx_trainers PROPERTIES POSITION_INDEPENDENT_CODE ON)
-if(TARGET hyperx_agents)
-  set_target_properties(hyperx_agents PROPERTIES POSITION_INDEPENDENT_CODE ON)
-endif()
+foreach(_agents hyperx_agents hyperx_mujoco_agents)
+  if(TARGET ${_agents})
+    set_target_properties(${_agents} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  endif()
+endforeach()
 
 # NO_EXTRAS: no link-time optimisation of the trainers' large objects, no stripping.
 pybind11_add_module(hyperx_python MODULE NO_EXTRAS hyperx_module.cpp)

@@ -48,6 +48,9 @@ if(HYPERX_HAVE_MUJOCO)
   hyperx_add_test(hyperx_mujoco_tests env/test_mujoco.cpp agent/test_belief_oracle.cpp
     support/alloc_counter.cpp)
   target_link_libraries(hyperx_mujoco_tests PRIVATE mujoco::mujoco)
+  if(TARGET hyperx_mujoco_agents)  # the agents, compiled once (and its vector flags)
+    target_link_libraries(hyperx_mujoco_tests PRIVATE hyperx_mujoco_agents)
+  endif()
 endif()
 
 # vae/: the belief model (encoder, decoders, ELBO, buffer).

@@ -6,13 +6,14 @@
 
 namespace {
 std::atomic<std::size_t> allocations{0};
-std::atomic<std::size_t> largest{0};
+std::atomic<std::size_t> largest_request{0};
 std::atomic<int> counting{0};
 void note(std::size_t bytes) {
   if (counting.load(std::memory_order_relaxed) > 0) {
     allocations.fetch_add(1, std::memory_order_relaxed);
-    std::size_t seen = largest.load(std::memory_order_relaxed);
-    while (bytes > seen && !largest.compare_exchange_weak(seen, bytes, std::memory_order_relaxed)) {
+    std::size_t seen = largest_request.load(std::memory_order_relaxed);
+    while (bytes > seen &&
+           !largest_request.compare_exchange_weak(seen, bytes, std::memory_order_relaxed)) {
     }
   }
 }
@@ -48,12 +49,12 @@ namespace hyperx::test {
 
 AllocationCounter::AllocationCounter() {
   allocations.store(0);
-  largest.store(0);
+  largest_request.store(0);
   counting.fetch_add(1);
 }
 AllocationCounter::~AllocationCounter() { counting.fetch_sub(1); }
 std::size_t AllocationCounter::count() const { return allocations.load(); }
-std::size_t AllocationCounter::largest() const { return ::largest.load(); }
+std::size_t AllocationCounter::largest() const { return largest_request.load(); }
 bool AllocationCounter::supported() {
 #if defined(__GLIBC__)
   return true;
