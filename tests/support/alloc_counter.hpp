@@ -1,7 +1,8 @@
 // Counts the heap allocations of a block of code: every malloc, calloc, realloc and memalign
 // of the process (Eigen, the standard library and MuJoCo all allocate through them), in the
 // style of Eigen's no-malloc tests but covering more than Eigen. Link alloc_counter.cpp into
-// the test executable; where the C library is not glibc, `supported()` is false.
+// the test executable; where the C library is not glibc and AddressSanitizer is not on,
+// `supported()` is false.
 #pragma once
 
 #include <cstddef>
