@@ -111,6 +111,11 @@ if(HYPERX_BUILD_AGENTS)
   if(HYPERX_NATIVE_EXAMPLES)
     target_link_libraries(hyperx_agents PUBLIC hyperx_native)
   endif()
+  # Built with the sanitizers (the sanitize preset), the library needs their runtime wherever
+  # it is linked, an installed copy included.
+  if(HYPERX_SANITIZE)
+    target_link_options(hyperx_agents INTERFACE -fsanitize=address,undefined)
+  endif()
   # The MuJoCo tasks' agents, for the project's trainers, tests and benchmarks (not installed:
   # the package does not depend on MuJoCo).
   if(HYPERX_HAVE_MUJOCO)

@@ -49,4 +49,13 @@ endif()
 if(HYPERX_HAVE_MPI)
   hyperx_cli_test(cli_mpi mpi)
   set_tests_properties(cli_mpi PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
+  # Under the sanitizers: OpenMPI leaks some of its own memory at MPI_Finalize. Its plugins stay
+  # loaded and stacks are unwound in full, so that those leaks are suppressed by library
+  # (tests/sanitize/lsan_openmpi.supp) and any other leak still fails the test.
+  if(HYPERX_SANITIZE)
+    set_property(TEST cli_mpi APPEND PROPERTY ENVIRONMENT
+      "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:verify_asan_link_order=0:fast_unwind_on_malloc=0"
+      "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/sanitize/lsan_openmpi.supp"
+      "OMPI_MCA_mca_base_component_disable_dlclose=1")
+  endif()
 endif()
