@@ -20,7 +20,7 @@ class AllocationCounter {
   [[nodiscard]] std::size_t count() const;
   /// The largest single request among them, in bytes.
   [[nodiscard]] std::size_t largest() const;
-  /// Whether allocations can be counted here (glibc).
+  /// Whether allocations can be counted here (glibc, or AddressSanitizer's hook).
   static bool supported();
 };
 
