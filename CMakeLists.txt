@@ -9,6 +9,11 @@ option(HYPERX_NATIVE "Compile all of the project's own executables with -march=n
 option(HYPERX_SANITIZE "Compile and link the project's own targets with ASan and UBSan (the sanitize preset)" OFF)
 option(HYPERX_NATIVE_BENCHMARKS "Compile the benchmarks with -march=native (they run where built)" ON)
 option(HYPERX_NATIVE_EXAMPLES "Compile the trainer (hyperx-train, hyperx-eval) with -march=native" ON)
+# The agent templates compile slowly, and the sources of one test executable (or of the
+# trainers' library) instantiate mostly the same ones: compiled as one translation unit
+# (CMake's unity build) they take about half the CPU time of compiling them apart. Turn it off
+# while editing one test file: a change then recompiles only that file.
+option(HYPERX_UNITY_BUILD "Compile each test executable's and the trainers' sources as one translation unit" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -81,57 +86,53 @@ target_compile_options(hyperx_native INTERFACE
 
 # ---- hyperx::agents (exported): every method on the navigation tasks, compiled once ----------
 # Programs that link it instantiate none of these agents again (include/hyperx/prebuilt_agents.hpp):
-# a translation unit that trains one compiles in half the time. One translation unit per
-# environment (its methods share most instantiations). Built for the machine it is built on
-# when HYPERX_NATIVE_EXAMPLES is on (then it brings hyperx::native: the program must be built
-# with the same vector flags as the library, or Eigen's alignment assumptions differ).
+# a translation unit that trains one compiles in half the time. One translation unit for all of
+# them: the methods and environments share most instantiations (the three environments' 18
+# agents compile in half the CPU time of three units of six; docs/performance.md). Built for the
+# machine it is built on when HYPERX_NATIVE_EXAMPLES is on (then it brings hyperx::native: the
+# program must be built with the same vector flags as the library, or Eigen's alignment
+# assumptions differ).
 option(HYPERX_BUILD_AGENTS "Build the hyperx::agents library of compiled agents" ${PROJECT_IS_TOP_LEVEL})
 if(HYPERX_BUILD_AGENTS)
-  set(_prebuilt_sources)
-  # hyperx_prebuilt_source(<env> <lists...>): prebuilt/<env>.cpp, instantiating the lists.
-  function(hyperx_prebuilt_source env include)
-    set(HYPERX_PREBUILT_ENV ${env})
+  # hyperx_prebuilt_library(<target> <define> <what> <include> <lists...>): a static library of
+  # one translation unit, prebuilt/<target>.cpp, that instantiates the lists (X-macros of
+  # hyperx/prebuilt_agents.hpp) after `include`. Its users get `define`, which makes
+  # hyperx/agent.hpp declare those instantiations instead of making them again.
+  function(hyperx_prebuilt_library target define what include)
+    set(HYPERX_PREBUILT_WHAT "${what}")
     set(HYPERX_PREBUILT_INCLUDE "${include}")
     list(JOIN ARGN "\n" HYPERX_PREBUILT_LISTS)
-    configure_file(${PROJECT_SOURCE_DIR}/src/prebuilt/agents.cpp.in
-      ${PROJECT_BINARY_DIR}/prebuilt/${env}.cpp @ONLY)
+    set(source ${PROJECT_BINARY_DIR}/prebuilt/${target}.cpp)
+    configure_file(${PROJECT_SOURCE_DIR}/src/prebuilt/agents.cpp.in ${source} @ONLY)
+    add_library(${target} STATIC ${source})
+    target_link_libraries(${target} PUBLIC hyperx)
+    target_compile_definitions(${target} PUBLIC ${define})
+    # The project's warnings, -O3 and (sanitize preset) sanitizers, which it does not export.
+    target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:hyperx_project_options>)
+    if(HYPERX_NATIVE_EXAMPLES)
+      target_link_libraries(${target} PUBLIC hyperx_native)
+    endif()
+    # Built with the sanitizers (the sanitize preset), the library needs their runtime wherever
+    # it is linked, an installed copy included.
+    if(HYPERX_SANITIZE)
+      target_link_options(${target} INTERFACE -fsanitize=address,undefined)
+    endif()
   endfunction()
-  foreach(_env TreasureMountain MultiStageGridWorld SparsePointRobot)
-    hyperx_prebuilt_source(${_env} ""
-      "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, ${_env})")
-    list(APPEND _prebuilt_sources ${PROJECT_BINARY_DIR}/prebuilt/${_env}.cpp)
-  endforeach()
-  add_library(hyperx_agents STATIC ${_prebuilt_sources})
+  hyperx_prebuilt_library(hyperx_agents HYPERX_PREBUILT_AGENTS "the three navigation tasks" ""
+    "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, TreasureMountain)"
+    "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, MultiStageGridWorld)"
+    "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, SparsePointRobot)")
   add_library(hyperx::agents ALIAS hyperx_agents)
   set_target_properties(hyperx_agents PROPERTIES EXPORT_NAME agents)
-  target_link_libraries(hyperx_agents PUBLIC hyperx)
-  target_compile_definitions(hyperx_agents PUBLIC HYPERX_PREBUILT_AGENTS)
-  # The project's warnings, -O3 and (sanitize preset) sanitizers, which it does not export.
-  target_link_libraries(hyperx_agents PRIVATE $<BUILD_INTERFACE:hyperx_project_options>)
-  if(HYPERX_NATIVE_EXAMPLES)
-    target_link_libraries(hyperx_agents PUBLIC hyperx_native)
-  endif()
-  # Built with the sanitizers (the sanitize preset), the library needs their runtime wherever
-  # it is linked, an installed copy included.
-  if(HYPERX_SANITIZE)
-    target_link_options(hyperx_agents INTERFACE -fsanitize=address,undefined)
-  endif()
   # The MuJoCo tasks' agents, for the project's trainers, tests and benchmarks (not installed:
   # the package does not depend on MuJoCo).
   if(HYPERX_HAVE_MUJOCO)
-    hyperx_prebuilt_source(SparseHalfCheetahDir "#include <hyperx/env/mujoco.hpp>"
+    hyperx_prebuilt_library(hyperx_mujoco_agents HYPERX_PREBUILT_MUJOCO_AGENTS "the MuJoCo tasks"
+      "#include <hyperx/env/mujoco.hpp>"
       "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, SparseHalfCheetahDir)"
-      "HYPERX_FOR_EACH_PREBUILT_ORACLE(HYPERX_DEFINE_AGENT, SparseHalfCheetahDir)")
-    hyperx_prebuilt_source(SparseAntGoal "#include <hyperx/env/mujoco.hpp>"
+      "HYPERX_FOR_EACH_PREBUILT_ORACLE(HYPERX_DEFINE_AGENT, SparseHalfCheetahDir)"
       "HYPERX_FOR_EACH_PREBUILT_METHOD(HYPERX_DEFINE_AGENT, SparseAntGoal)")
-    add_library(hyperx_mujoco_agents STATIC ${PROJECT_BINARY_DIR}/prebuilt/SparseHalfCheetahDir.cpp
-      ${PROJECT_BINARY_DIR}/prebuilt/SparseAntGoal.cpp)
-    target_link_libraries(hyperx_mujoco_agents PUBLIC hyperx mujoco::mujoco
-      PRIVATE hyperx_project_options)
-    target_compile_definitions(hyperx_mujoco_agents PUBLIC HYPERX_PREBUILT_MUJOCO_AGENTS)
-    if(HYPERX_NATIVE_EXAMPLES)
-      target_link_libraries(hyperx_mujoco_agents PUBLIC hyperx_native)
-    endif()
+    target_link_libraries(hyperx_mujoco_agents PUBLIC mujoco::mujoco)
   endif()
 endif()
 

@@ -33,9 +33,15 @@ add_executable(hyperx_training_benchmarks training_fps.cpp
                                           ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
 target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_benchmark_options)
 target_include_directories(hyperx_training_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-# Every method on the navigation tasks from hyperx::agents, where it has the benchmarks'
-# vector flags (Eigen's alignment follows them).
-if(TARGET hyperx_agents AND (HYPERX_NATIVE_EXAMPLES OR HYPERX_NATIVE) AND HYPERX_NATIVE_BENCHMARKS)
+set_target_properties(hyperx_training_benchmarks PROPERTIES UNITY_BUILD ${HYPERX_UNITY_BUILD})
+# Every method on the navigation tasks from hyperx::agents (and the MuJoCo tasks' from
+# hyperx_mujoco_agents, below), where the prebuilt agents have the benchmarks' vector flags
+# (Eigen's alignment follows them).
+set(prebuilt_agents_fit OFF)
+if((HYPERX_NATIVE_EXAMPLES OR HYPERX_NATIVE) AND HYPERX_NATIVE_BENCHMARKS)
+  set(prebuilt_agents_fit ON)
+endif()
+if(prebuilt_agents_fit AND TARGET hyperx_agents)
   target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_agents)
 endif()
 
@@ -52,8 +58,7 @@ if(HYPERX_HAVE_MUJOCO)
     target_link_libraries(${target} PRIVATE mujoco::mujoco)
     target_compile_definitions(${target} PRIVATE HYPERX_HAVE_MUJOCO)
   endforeach()
-  if(TARGET hyperx_mujoco_agents AND (HYPERX_NATIVE_EXAMPLES OR HYPERX_NATIVE)
-     AND HYPERX_NATIVE_BENCHMARKS)
+  if(prebuilt_agents_fit AND TARGET hyperx_mujoco_agents)
     target_link_libraries(hyperx_training_benchmarks PRIVATE hyperx_mujoco_agents)
   endif()
 endif()

@@ -30,9 +30,9 @@ if(HYPERX_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "resumed to [0-9]+ frames; on 100 fresh tasks:  episode 1 return -?[0-9.]+, success [0-9]+%  episode 2 .*deployed, goal -5: return -?[0-9.]+, positions -?[0-9]+ .*deployed, goal \\+5: .*exit status 0")
 endif()
 
-# hyperx-train and hyperx-eval: the command-line trainer and evaluator. The agent templates
-# compile slowly, so each environment's five methods get their own translation unit, built once
-# into hyperx_trainers and linked by both programs.
+# hyperx-train and hyperx-eval: the command-line trainer and evaluator. Their drivers (one
+# source per environment: the callbacks, evaluation and run files for its methods) are built
+# once into hyperx_trainers and linked by both programs.
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_library(hyperx_trainers STATIC
@@ -41,6 +41,8 @@ add_library(hyperx_trainers STATIC
   train_point_robot.cpp
   run_files.cpp)
 target_include_directories(hyperx_trainers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The drivers share the callbacks, the run files and the command line: one translation unit.
+set_target_properties(hyperx_trainers PROPERTIES UNITY_BUILD ${HYPERX_UNITY_BUILD})
 # Every method on the navigation tasks comes compiled from hyperx::agents.
 if(TARGET hyperx_agents)
   target_link_libraries(hyperx_trainers PUBLIC hyperx_agents)

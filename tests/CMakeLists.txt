@@ -7,7 +7,8 @@ include(GoogleTest)
 function(hyperx_add_test name)
   cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "LABELS")
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
-  set_target_properties(${name} PROPERTIES HYPERX_TEST ON)  # -O2 in Release (hyperx_project_options)
+  set_target_properties(${name} PROPERTIES HYPERX_TEST ON  # -O2 in Release (hyperx_project_options)
+    UNITY_BUILD ${HYPERX_UNITY_BUILD})  # its sources as one translation unit
   target_link_libraries(${name} PRIVATE hyperx::hyperx hyperx_project_options GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE

@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 using test::error_of;
 using test::state_bytes;
 
-train::AgentConfig small(train::AgentConfig c) {
+train::AgentConfig deploy_config(train::AgentConfig c) {
   for (const char* kv : {"num_processes=4",
                          "precollect_len=0",
                          "policy_num_steps=30",
@@ -49,7 +49,7 @@ train::AgentConfig small(train::AgentConfig c) {
   return c;
 }
 
-fs::path scratch(const std::string& name) { return test::scratch("deploy_" + name); }
+fs::path deploy_scratch(const std::string& name) { return test::scratch("deploy_" + name); }
 
 TEST(Config, FromJsonInvertsToJsonForEveryPresetAndMethod) {
   for (const char* env :
@@ -84,7 +84,7 @@ TEST(Config, FromJsonInvertsToJsonForEveryPresetAndMethod) {
 template <class A>
 void loads_what_it_saved(const train::AgentConfig& c, const std::string& name) {
   SCOPED_TRACE(name);
-  const fs::path dir = scratch(name);
+  const fs::path dir = deploy_scratch(name);
   A agent(c, 5);
   for (int i = 0; i < 4; ++i) (void)agent.iterate();
   train::save_checkpoint(agent, dir / "checkpoint");
@@ -104,20 +104,20 @@ void loads_what_it_saved(const train::AgentConfig& c, const std::string& name) {
 }
 
 TEST(LoadRun, RebuildsTheAgentThatWroteTheCheckpoint) {
-  loads_what_it_saved<HyperXAgent<env::TreasureMountain>>(small(presets::treasure_mountain()),
-                                                          "hyperx_tm");
-  loads_what_it_saved<VariBadAgent<env::MultiStageGridWorld>>(small(presets::gridworld()),
+  loads_what_it_saved<HyperXAgent<env::TreasureMountain>>(
+      deploy_config(presets::treasure_mountain()), "hyperx_tm");
+  loads_what_it_saved<VariBadAgent<env::MultiStageGridWorld>>(deploy_config(presets::gridworld()),
                                                               "varibad_grid");
   loads_what_it_saved<Rl2Agent<env::TreasureMountain>>(
-      small(presets::rl2(presets::treasure_mountain())), "rl2_tm");
+      deploy_config(presets::rl2(presets::treasure_mountain())), "rl2_tm");
 }
 
 TEST(LoadRun, SaysWhatDoesNotFit) {
-  const fs::path dir = scratch("errors");
+  const fs::path dir = deploy_scratch("errors");
   using Tm = HyperXAgent<env::TreasureMountain>;
   EXPECT_CONTAINS(error_of([&] { (void)load_run<Tm>(dir / "missing"); }), "is not a directory");
   EXPECT_CONTAINS(error_of([&] { (void)load_run<Tm>(dir); }), "holds no checkpoint");
-  Tm agent(small(presets::treasure_mountain()), 2);
+  Tm agent(deploy_config(presets::treasure_mountain()), 2);
   (void)agent.iterate();
   train::save_checkpoint(agent, dir / "checkpoint");
   // Another composition, another environment: named, with the agent type asked for.
@@ -169,10 +169,10 @@ void acts_as_the_evaluation(A& agent) {
 }
 
 TEST(Actor, TakesTheActionsOfTheEvaluation) {
-  HyperXAgent<env::TreasureMountain> tm(small(presets::treasure_mountain()), 3);
-  HyperXAgent<env::MultiStageGridWorld> grid(small(presets::gridworld()), 3);
-  Rl2Agent<env::TreasureMountain> rl2(small(presets::rl2(presets::treasure_mountain())), 3);
-  HyperXAgent<env::SparsePointRobot> robot(small(presets::point_robot()), 3);  // 3 episodes
+  HyperXAgent<env::TreasureMountain> tm(deploy_config(presets::treasure_mountain()), 3);
+  HyperXAgent<env::MultiStageGridWorld> grid(deploy_config(presets::gridworld()), 3);
+  Rl2Agent<env::TreasureMountain> rl2(deploy_config(presets::rl2(presets::treasure_mountain())), 3);
+  HyperXAgent<env::SparsePointRobot> robot(deploy_config(presets::point_robot()), 3);  // 3 episodes
   for (int i = 0; i < 4; ++i) (void)tm.iterate(), (void)grid.iterate(), (void)rl2.iterate();
   acts_as_the_evaluation(tm);
   acts_as_the_evaluation(grid);
@@ -181,7 +181,7 @@ TEST(Actor, TakesTheActionsOfTheEvaluation) {
 }
 
 TEST(Actor, SamplesWithItsSeedAndChecksItsInput) {
-  HyperXAgent<env::SparsePointRobot> agent(small(presets::point_robot()), 3);
+  HyperXAgent<env::SparsePointRobot> agent(deploy_config(presets::point_robot()), 3);
   const Index dim = env::Bamdp<env::SparsePointRobot>(agent.prototype(), 3).observation_dim();
   Actor<HyperXAgent<env::SparsePointRobot>> a(agent, {.deterministic = false, .seed = 4}),
       b(agent, {.deterministic = false, .seed = 4}), c(agent, {.deterministic = false, .seed = 5}),
@@ -211,9 +211,9 @@ TEST(Actor, SamplesWithItsSeedAndChecksItsInput) {
 
 TEST(Extend, AFinishedRunTrainsOnOverTheNewLength) {
   using A = HyperXAgent<env::TreasureMountain>;
-  train::AgentConfig c = small(presets::treasure_mountain());
+  train::AgentConfig c = deploy_config(presets::treasure_mountain());
   train::set_field(c, "policy_anneal_lr=true");
-  const fs::path dir = scratch("extend");
+  const fs::path dir = deploy_scratch("extend");
   A agent(c, 4);
   agent.train();
   ASSERT_TRUE(agent.done());
@@ -247,11 +247,11 @@ TEST(Extend, AFinishedRunTrainsOnOverTheNewLength) {
 
 TEST(PeriodicCheckpoint, KeepsTheLastKAndTheBest) {
   using A = HyperXAgent<env::TreasureMountain>;
-  train::AgentConfig c = small(presets::treasure_mountain());
+  train::AgentConfig c = deploy_config(presets::treasure_mountain());
   train::set_field(c, "save_interval=1");
   train::set_field(c, "eval_interval=1");
   train::set_field(c, "num_frames=1500");  // 13 iterations of 120 frames
-  const fs::path dir = scratch("keep") / "checkpoint";
+  const fs::path dir = deploy_scratch("keep") / "checkpoint";
   double best = -INFINITY;
   Index best_iteration = -1;
   struct Track {

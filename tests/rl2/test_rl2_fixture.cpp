@@ -114,7 +114,7 @@ testing::AssertionResult matches(const std::string& what, double got, double wan
 
 /// The fixture's core: the encoder's sizes, no layers before or after the GRU, the latent
 /// ReLU'd; no decoders (RL2 has none).
-vae::VaeConfig config_from(const Json& j) {
+vae::VaeConfig rl2_config_from(const Json& j) {
   vae::VaeConfig c;
   hyperx::test::fixture::read_encoder_sizes(j, c);
   c.add_nonlinearity_to_latent = j.at("add_nonlinearity_to_latent").get<bool>();
@@ -163,7 +163,7 @@ void expect_grads(const hyperx::nn::ParameterArena<double>& arena, const Json& g
 TEST(TorchFixture, Rl2RolloutEncoderGradientMatchesTorch) {
   const Json f = load_fixture(kFile, kGenerator);
   const Json& c = f.at("cases").at("encoder");
-  const vae::VaeConfig config = config_from(f.at("config"));
+  const vae::VaeConfig config = rl2_config_from(f.at("config"));
   const Rollout r = rollout_from(f);
   const Index L = config.latent_dim;
 
@@ -202,7 +202,7 @@ TEST(TorchFixture, Rl2RolloutEncoderGradientMatchesTorch) {
 TEST(TorchFixture, Rl2CoreRolloutGradientMatchesTorch) {
   const Json f = load_fixture(kFile, kGenerator);
   const Json& c = f.at("cases").at("rl2");
-  vae::VaeConfig config = config_from(f.at("config"));
+  vae::VaeConfig config = rl2_config_from(f.at("config"));
   config.encoder_max_grad_norm = 1e30;  // max_norm / (norm + 1e-6) >= 1: nothing is clipped
   const Rollout r = rollout_from(f);
   const Index L = config.latent_dim, T = r.T, B = r.B, P = f.at("prefix_steps").get<Index>();

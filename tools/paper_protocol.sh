@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Treasure Mountain at the paper's protocol (HyperX, Zintgraf et al. 2021, Fig. 3 and 4):
+# 8e7 frames per run; HyperX and VariBAD 10 seeds each (the paper's count), HyperX also with the
+# authors' file's rew_loss_coeff 0.01 (the seed's table: 1.0), and the three ablations (hyper-state
+# bonus only, error bonus only, VariBAD + state novelty) 5 seeds each. 45 runs of about 76
+# minutes on one core (17,500 frames/s), 57 core-hours in all.
+#
+# The runs live in $ROOT/<env>_<method>[_<key><value>]_s<seed>/ and are resumable: a stopped
+# run continues bit-exactly from its last checkpoint (the preset's save_interval, at least every 10
+# minutes, and on SIGINT/SIGTERM),
+# a finished one is skipped, so the script is rerun, session after session, until all are done.
+# Seed by seed, so that a partial table compares the methods on the same seeds.
+# Then: hyperx-results --runs $ROOT --out docs/results/paper --peak climbed_first
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TRAIN=${TRAIN:-./build/release/examples/hyperx-train}
+ROOT=${ROOT:-runs/paper}
+JOBS=${JOBS:-2}
+FRAMES=${FRAMES:-8e7}
+
+runs() {
+  for s in 1 2 3 4 5 6 7 8 9 10; do
+    echo "treasure_mountain hyperx $FRAMES $s"
+    echo "treasure_mountain varibad $FRAMES $s"
+    echo "treasure_mountain hyperx $FRAMES $s rew_loss_coeff=0.01"
+    if [ "$s" -le 5 ]; then
+      echo "treasure_mountain hyperx_hyper_only $FRAMES $s"
+      echo "treasure_mountain hyperx_error_only $FRAMES $s"
+      echo "treasure_mountain varibad_state_novelty $FRAMES $s"
+    fi
+  done
+}
+
+runs | TRAIN=$TRAIN ROOT=$ROOT JOBS=$JOBS tools/sweep.sh
