@@ -4,6 +4,8 @@ Reads strategy.py recordings of the authors' code (CSV, one per seed, gzipped or
 hyperx-train run folders (their metrics.csv, or metrics.csv.gz) and writes
   - a Markdown table: per window of frames, the mean over evaluations and seeds of
     climbed_first, climbed, found and the meta-episode return, for each program;
+  - a Markdown table per run (in the order given): the mean of its last 3 evaluations, its
+    best climbed_first and where, and how many of its evaluations climb first at all;
   - an SVG figure (--svg): climbed_first and the meta-episode return against frames, the mean
     over seeds and the min-max band of each program.
 Usage: python3 compare_strategy.py --authors a_s1.csv ... --ours run_s1 ... [--windows 6]
@@ -117,6 +119,24 @@ def svg_figure(programs, path):
         f.write("\n".join(parts) + "\n")
 
 
+def run_table(programs, names):
+    lines = ["| program | run | evaluations | last 3: climbed_first | found | meta_return "
+             "| peak climbed_first (frames) | evaluations climbing first |",
+             "|---|---|--:|--:|--:|--:|--:|--:|"]
+    for name, runs in programs.items():
+        for label, rows in zip(names[name], runs):
+            last = rows[-3:]
+            mean = lambda m: statistics.fmean(r[m] for r in last)
+            peak = max(rows, key=lambda r: r["climbed_first"])
+            lines.append(
+                f"| {name} | {label} | {len(rows)} | {mean('climbed_first'):.2f} "
+                f"| {mean('found'):.2f} | {mean('meta_return'):.0f} "
+                f"| {peak['climbed_first']:.2f}"
+                + (f" ({peak['frames'] / 1e6:.2f}M) " if peak["climbed_first"] > 0 else " ") +
+                f"| {sum(r['climbed_first'] > 0 for r in rows)} |")
+    return "\n".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--authors", nargs="+", required=True, help="strategy.py CSV files")
@@ -129,6 +149,10 @@ def main():
         "hyperx": [read_rows(metrics_of(d)) for d in args.ours],
     }
     print(window_table(programs, args.windows))
+    names = {"authors' code": [os.path.basename(p).split(".")[0] for p in args.authors],
+             "hyperx": [os.path.basename(os.path.normpath(d)) for d in args.ours]}
+    print()
+    print(run_table(programs, names))
     if args.svg:
         svg_figure(programs, args.svg)
 
