@@ -6,9 +6,9 @@
 # minutes on one core (17,500 frames/s), 57 core-hours in all.
 #
 # The runs live in $ROOT/<env>_<method>[_<key><value>]_s<seed>/ and are resumable: a stopped
-# run continues bit-exactly from its last checkpoint (the preset's save_interval, at least every 10
-# minutes, and on SIGINT/SIGTERM),
-# a finished one is skipped, so the script is rerun, session after session, until all are done.
+# run continues bit-exactly from its last checkpoint (the preset's save_interval, at least every
+# 10 minutes, and on SIGINT/SIGTERM), a finished one is skipped, so the script is rerun, session
+# after session, until all are done.
 # Seed by seed, so that a partial table compares the methods on the same seeds.
 # Then: hyperx-results --runs $ROOT --out docs/results/paper --peak climbed_first
 set -euo pipefail
