@@ -205,9 +205,15 @@ TEST(Agent, SameSeedGivesBitIdenticalTraining) {
   EXPECT_NE(state_bytes(a), state_bytes(other));
 }
 
-// The environments' steps and the VAE's decoder grid on 2 or 3 threads: the same bits.
+// The environments' steps, PPO's shards, the VAE's decoder grid and the bonus's scoring on 2
+// or 3 threads: the same bits. 800 frames per iteration, so that the rollout's old log-probs
+// (3 shards) and the bonus's scoring (6 shards) are cut as well.
 TEST(Agent, AnyNumberOfThreadsGivesBitIdenticalTraining) {
-  const train::AgentConfig c = small();
+  train::AgentConfig c = small();
+  for (const char* kv : {"num_processes=8", "policy_num_steps=100", "num_frames=20000"})
+    train::set_field(c, kv);
+  ASSERT_EQ(rl::Ppo<float>::rollout_shards(800), 3);
+  ASSERT_EQ(bonus::RndEnsemble<float>::score_shards(800), 6);
   HyperXAgent<env::TreasureMountain> serial(c, 9);
   std::vector<train::IterationStats> stats;
   for (int i = 0; i < 6; ++i) stats.push_back(serial.iterate());
@@ -219,6 +225,7 @@ TEST(Agent, AnyNumberOfThreadsGivesBitIdenticalTraining) {
       const auto s = threaded.iterate();
       EXPECT_EQ(s.ppo.loss, stats[std::size_t(i)].ppo.loss) << "iteration " << i;
       EXPECT_EQ(s.vae.total, stats[std::size_t(i)].vae.total) << "iteration " << i;
+      EXPECT_EQ(s.bonus, stats[std::size_t(i)].bonus) << "iteration " << i;
     }
     EXPECT_EQ(state_bytes(serial), state_bytes(threaded));
   }

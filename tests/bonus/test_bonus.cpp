@@ -66,6 +66,31 @@ TEST(Rnd, EnsembleBonusIsMeanPlusBetaVarianceMinusNoiseClampedAtZero) {
   EXPECT_EQ(quiet.bonus(x), RowVector<float>::Zero(20));
 }
 
+TEST(Rnd, ScoresInFixedShardsWithTheSameBitsOnAnyNumberOfThreads) {
+  BonusConfig c = small_config();
+  c.rpf_ensemble_size = 2;
+  Rng rng(5);
+  const Index n = 1000;  // 7 shards of 142-143 columns
+  ASSERT_EQ(RndEnsemble<float>::score_shards(n), 7);
+  ASSERT_EQ(RndEnsemble<float>::score_shards(100), 1);
+  ASSERT_EQ(RndEnsemble<float>::score_shards(100000), RndEnsemble<float>::max_score_shards);
+  const InputParts<float> x{uniform(2, n, -1, 1, rng), uniform(3, n, -1, 1, rng)};
+  RndEnsemble<float> rnd(c, {2, 3}, 6);
+  const Mat serial = rnd.errors(x);
+  for (unsigned threads : {1u, 2u, 3u}) {
+    ThreadPool pool(threads);
+    rnd.set_thread_pool(&pool);
+    EXPECT_EQ(rnd.errors(x), serial) << threads << " threads";
+  }
+  rnd.set_thread_pool(nullptr);
+  // Every column is scored as that input alone (one shard of one column) would be.
+  for (Index col : {Index(0), Index(141), Index(142), Index(143), Index(500), n - 1}) {
+    const Mat alone = rnd.errors({x[0].col(col), x[1].col(col)});
+    for (Index j = 0; j < 2; ++j)
+      EXPECT_NEAR(serial(j, col), alone(j, 0), 1e-5f * alone(j, 0)) << "column " << col;
+  }
+}
+
 TEST(Rnd, PriorIsScaledAndNeverChangesWhileThePredictorLearns) {
   BonusConfig c = small_config();
   RndEnsemble<float> scaled(c, {2, 3}, 5);

@@ -28,6 +28,9 @@ static_assert(Environment<PointRobot>);
 static_assert(Environment<SparsePointRobot>);
 static_assert(HasTaskIds<MultiStageGridWorld>);
 static_assert(!Environment<int>);
+// A navigation step is cheaper than a thread hand-off: VecEnv steps these on one thread.
+static_assert(!steps_in_parallel<TreasureMountain>() && !steps_in_parallel<MultiStageGridWorld>() &&
+              !steps_in_parallel<SparsePointRobot>());
 
 // ---- Treasure Mountain -------------------------------------------------------------------
 

@@ -28,6 +28,9 @@ using env::SparseHalfCheetahDir;
 static_assert(env::Environment<HalfCheetahDir> && env::Environment<SparseHalfCheetahDir>);
 static_assert(env::Environment<AntGoal> && env::Environment<SparseAntGoal>);
 static_assert(env::HasBelief<SparseHalfCheetahDir> && !env::HasBelief<HalfCheetahDir>);
+// Physics steps gain from threads: the MuJoCo tasks keep the default.
+static_assert(env::steps_in_parallel<SparseHalfCheetahDir>() &&
+              env::steps_in_parallel<SparseAntGoal>());
 static_assert(!env::HasBelief<SparseAntGoal>);
 static_assert(env::SeedsNoise<SparseHalfCheetahDir> && env::SeedsNoise<SparseAntGoal>);
 

@@ -2,6 +2,7 @@
 // B fixed random prior networks f_j and trained predictors g_j.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -11,6 +12,7 @@
 
 #include "hyperx/bonus/config.hpp"
 #include "hyperx/core/running_mean_std.hpp"
+#include "hyperx/core/thread_pool.hpp"
 #include "hyperx/nn/mlp.hpp"
 #include "hyperx/optim/adam.hpp"
 
@@ -93,6 +95,19 @@ class RndEnsemble {
   /// predictors' gradients are averaged over `comm`'s processes (null: this process alone).
   void set_communicator(Communicator* comm) { comm_ = comm; }
 
+  /// Scoring runs on `pool` (null: the calling thread) in shards of columns; the errors do not
+  /// depend on the number of threads.
+  void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
+
+  /// Scoring cuts a batch of n inputs into score_shards(n) shards of consecutive columns, at
+  /// most max_score_shards of at least min_score_shard_columns: fixed by n alone, so that every
+  /// thread count computes the same numbers.
+  static constexpr Index max_score_shards = 8;
+  static constexpr Index min_score_shard_columns = 128;
+  [[nodiscard]] static Index score_shards(Index n) {
+    return std::clamp<Index>(n / min_score_shard_columns, 1, max_score_shards);
+  }
+
   /// e_j for every pair j (rows) and input (columns): mean over outputs of (f_j - g_j)^2.
   [[nodiscard]] Matrix<Scalar> errors(const InputParts<Scalar>& raw) {
     Matrix<Scalar> e;
@@ -101,14 +116,23 @@ class RndEnsemble {
   }
   /// The same into `e`, reusing the ensemble's storage.
   void errors(const InputParts<Scalar>& raw, Matrix<Scalar>& e) {
-    Workspace& w = scoring_;
-    prepare(raw, w);
-    e.resize(ensemble_size(), w.predictor.a[0].cols());
-    for (Index j = 0; j < ensemble_size(); ++j) {
-      const Matrix<Scalar>& f = prior(j, w);
-      const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward_cached(w.predictor);
-      e.row(j) = (f - g).array().square().colwise().mean().matrix();
-    }
+    Workspace& all = scoring_;
+    prepare(raw, all);
+    const Index n = all.predictor.a[0].cols(), S = score_shards(n);
+    e.resize(ensemble_size(), n);
+    if (Index(score_shards_.size()) < S) score_shards_.resize(std::size_t(S));
+    // Shard s scores columns [s n / S, (s + 1) n / S): each column's error is its own, so the
+    // shards write disjoint columns of e and nothing is summed across them.
+    parallel_for(pool_, S, [&](Index s) {
+      const Index c0 = s * n / S, cols = (s + 1) * n / S - c0;
+      ShardWorkspace& w = score_shards_[std::size_t(s)];
+      w.predictor.input() = all.predictor.a[0].middleCols(c0, cols);
+      for (Index j = 0; j < ensemble_size(); ++j) {
+        const Matrix<Scalar>& f = prior(j, all.x, c0, cols, w.prior, w.embedded);
+        const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward_cached(w.predictor);
+        e.block(j, c0, 1, cols) = (f - g).array().square().colwise().mean().matrix();
+      }
+    });
   }
 
   /// The bonus of eq. (8) per input.
@@ -139,7 +163,7 @@ class RndEnsemble {
     predictor_arena_->zero_grad();
     double loss = 0;
     for (Index j = 0; j < B; ++j) {
-      const Matrix<Scalar>& target = prior(j, w);
+      const Matrix<Scalar>& target = prior(j, w.x, 0, n, w.prior, w.embedded);
       const Matrix<Scalar>& g = predictors_[std::size_t(j)].forward_cached(w.predictor);
       w.diff = g - target;
       loss += double(w.diff.squaredNorm()) / double(n * D * B);
@@ -184,20 +208,26 @@ class RndEnsemble {
     std::optional<nn::Mlp<Scalar>> mlp;
   };
 
-  /// f_j(x) of the prepared inputs: per-part embeddings, ReLU over their concatenation, then
-  /// the MLP (its output kept in the workspace until the next call).
-  const Matrix<Scalar>& prior(Index j, Workspace& ws) const {
+  /// What one shard of a scoring call computes on the way (one per shard, reused).
+  struct ShardWorkspace {
+    nn::MlpCache<Scalar> prior, predictor;
+    Matrix<Scalar> embedded;
+  };
+
+  /// f_j of columns [c0, c0 + cols) of the prepared inputs x: per-part embeddings, ReLU over
+  /// their concatenation, then the MLP (its output kept in `cache` until the next call).
+  const Matrix<Scalar>& prior(Index j, const InputParts<Scalar>& x, Index c0, Index cols,
+                              nn::MlpCache<Scalar>& cache, Matrix<Scalar>& embedded) const {
     const Prior& f = priors_[std::size_t(j)];
-    const InputParts<Scalar>& x = ws.x;
     const Index w = config_.rpf_embedding_dim;
-    Matrix<Scalar>& h = ws.prior.input();
-    h.resize(w * Index(x.size()), x.front().cols());
+    Matrix<Scalar>& h = cache.input();
+    h.resize(w * Index(x.size()), cols);
     for (std::size_t p = 0; p < x.size(); ++p) {
-      f.embed[p].forward(x[p], ws.embedded);
-      h.middleRows(Index(p) * w, w) = ws.embedded;
+      f.embed[p].forward(x[p].middleCols(c0, cols), embedded);
+      h.middleRows(Index(p) * w, w) = embedded;
     }
     nn::activate(nn::Activation::ReLU, h);
-    return f.mlp->forward_cached(ws.prior);
+    return f.mlp->forward_cached(cache);
   }
 
   /// The inputs normalised (ws.x) and concatenated into the predictors' input.
@@ -249,6 +279,8 @@ class RndEnsemble {
   std::vector<RunningMeanStd> rms_;
   std::optional<optim::Adam<Scalar>> adam_;
   Workspace scoring_, training_;
+  std::vector<ShardWorkspace> score_shards_;
+  ThreadPool* pool_ = nullptr;
   Communicator* comm_ = nullptr;
 };
 

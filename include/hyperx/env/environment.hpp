@@ -47,7 +47,8 @@ concept ActionSpace = std::same_as<S, Box> || std::same_as<S, Discrete>;
 ///   truncates_at_horizon whether the horizon end is a time-limit truncation ("bad
 ///                        transition" for proper time limits), as gym's TimeLimit reports it
 ///   serialize(Archive&)  saves and restores the task and the episode's state (checkpoints)
-/// and copyable: the vector runner keeps one copy per process.
+/// and copyable: the vector runner keeps one copy per process. Optional: `parallel_steps`
+/// (steps_in_parallel), `num_tasks()`/`task_id()`, `belief()`, `seed(seed)` (below).
 template <class E>
 concept Environment = std::copy_constructible<E> &&
     requires(E e, const E ce, Rng& rng, const Vector<double>& task,
@@ -141,6 +142,20 @@ concept SeedsNoise = requires(E e, std::uint64_t seed) {
 
 template <class E>
 concept DiscreteActions = Environment<E> && std::same_as<typename E::Action, Index>;
+
+/// Whether VecEnv steps copies of E on its thread pool: the environment's
+/// `static constexpr bool parallel_steps` where it declares one, true otherwise. A step of a
+/// grid or a point mass takes well under a microsecond, less than handing it to another
+/// thread (and two threads writing neighbouring columns of one batch share its cache lines),
+/// so those tasks declare false; physics steps (MuJoCo: tens of microseconds) gain from it.
+/// Only the speed depends on it: each environment draws from its own stream either way.
+template <class E>
+constexpr bool steps_in_parallel() {
+  if constexpr (requires { E::parallel_steps; })
+    return bool(E::parallel_steps);
+  else
+    return true;
+}
 
 /// Fails with one readable sentence per missing piece instead of a wall of template errors.
 template <class E>

@@ -19,6 +19,8 @@ class MultiStageGridWorld {
   using Action = Index;
   /// The registration uses its own step counter, not gym's TimeLimit: no bad transitions.
   static constexpr bool truncates_at_horizon = false;
+  /// A step is a few arithmetic operations: VecEnv steps the copies on one thread.
+  static constexpr bool parallel_steps = false;
 
   enum Move : Index { NoOp = 0, Up = 1, Right = 2, Down = 3, Left = 4 };
 

@@ -16,6 +16,8 @@ class PointRobot {
   using Action = Vector<double>;
   /// Registered with max_episode_steps, so gym's TimeLimit marks the horizon end.
   static constexpr bool truncates_at_horizon = true;
+  /// A step is a few arithmetic operations: VecEnv steps the copies on one thread.
+  static constexpr bool parallel_steps = false;
 
   struct Options {
     Index max_episode_steps = 100;

@@ -18,6 +18,8 @@ class TreasureMountain {
   using Action = Vector<double>;
   /// The registration uses its own step counter, not gym's TimeLimit: no bad transitions.
   static constexpr bool truncates_at_horizon = false;
+  /// A step is a few arithmetic operations: VecEnv steps the copies on one thread.
+  static constexpr bool parallel_steps = false;
 
   struct Options {
     Index max_episode_steps = 100;

@@ -40,7 +40,9 @@ class VecEnv {
   struct Options {
     Index episodes_per_task = 1;             ///< k, the reference's max_rollouts_per_task
     std::optional<bool> add_done_flag = {};  ///< default: k > 1, as the reference
-    unsigned threads = 1;                    ///< > 1 steps environments on a thread pool
+    /// The pool's threads: > 1 steps the environments on it where E gains from it
+    /// (steps_in_parallel); the agent runs the rest of its parallel work on it too.
+    unsigned threads = 1;
   };
 
   /// N copies of `prototype`; environment i draws its tasks from Rng(seed).stream(i).
@@ -87,7 +89,7 @@ class VecEnv {
   /// New tasks and meta-episodes everywhere; returns the first observations.
   Matrix<double> reset() {
     Matrix<double> obs(observation_dim(), num_envs());
-    pool_->parallel_for(num_envs(), [&](Index i) {
+    for_each_env([&](Index i) {
       auto& w = work_[std::size_t(i)];
       envs_[std::size_t(i)].reset(rngs_[std::size_t(i)], w.start);
       obs.col(i) = w.start;
@@ -141,7 +143,7 @@ class VecEnv {
       out.beliefs.resize(belief_dim(), n);
       out.next_beliefs.resize(belief_dim(), n);
     }
-    pool_->parallel_for(n, [&](Index i) {
+    for_each_env([&](Index i) {
       auto& env = envs_[std::size_t(i)];
       auto& w = work_[std::size_t(i)];
       if constexpr (DiscreteActions<E>) {
@@ -185,6 +187,16 @@ class VecEnv {
   }
 
  private:
+  /// f(i) for every environment: on the pool where E gains from it (steps_in_parallel).
+  template <class F>
+  void for_each_env(F&& f) {
+    if constexpr (steps_in_parallel<E>()) {
+      pool_->parallel_for(num_envs(), f);
+    } else {
+      for (Index i = 0; i < num_envs(); ++i) f(i);
+    }
+  }
+
   void check_actions(const Matrix<double>& actions) const {
     detail::require_shape("VecEnv::step: actions", actions, action_dim(), num_envs());
     for (Index i = 0; i < num_envs(); ++i)

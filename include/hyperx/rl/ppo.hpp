@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <span>
 #include <type_traits>
 #include <utility>
@@ -190,9 +191,25 @@ class Ppo {
         n > 1 ? std::sqrt((adv.array() - mean).square().sum() / Scalar(n - 1)) : Scalar(0);
     adv = ((adv.array() - mean) / (stddev + Scalar(1e-5))).matrix();
     policy_.update_normalisers(inputs, comm_);
-    // The whole rollout and the minibatches have their own caches: each keeps its size.
-    policy_.evaluate(inputs, storage.actions, w.rollout_cache, w.rollout_eval);
-    const RowVector<Scalar>& old_log_probs = w.old_log_probs = w.rollout_eval.log_probs;
+    // The old log-probs of the whole rollout, in fixed shards of consecutive columns (each
+    // column's log-prob is its own: nothing is summed across shards). The rollout's shards and
+    // the minibatches' have their own caches, so each keeps its size.
+    {
+      const Index R = rollout_shards(n);
+      if (Index(w.rollout_shards.size()) < R) w.rollout_shards.resize(std::size_t(R));
+      w.old_log_probs.resize(n);
+      parallel_for(pool_, R, [&](Index sh) {
+        Shard& d = w.rollout_shards[std::size_t(sh)];
+        const Index b = sh * n / R, e = (sh + 1) * n / R;
+        d.cols.resize(std::size_t(e - b));
+        std::iota(d.cols.begin(), d.cols.end(), b);
+        inputs.select(d.cols, d.in);
+        gather(storage.actions, d.cols, d.act);
+        policy_.evaluate(d.in, d.act, d.cache, d.eval);
+        w.old_log_probs.segment(b, e - b) = d.eval.log_probs;
+      });
+    }
+    const RowVector<Scalar>& old_log_probs = w.old_log_probs;
 
     PpoStats stats;
     stats.lr = adam_.learning_rate();
@@ -289,6 +306,9 @@ class Ppo {
   /// shard zeroes and adds a gradient buffer of the whole policy, so a few wide shards beat
   /// many narrow ones (4: even on 1, 2 and 4 threads).
   static constexpr Index max_shards = 4, min_shard_columns = 64;
+  /// The old log-probs of a rollout of n columns are computed in rollout_shards(n) shards of
+  /// consecutive columns: at most 8 of at least 256 (8 of 300 at Treasure Mountain).
+  [[nodiscard]] static Index rollout_shards(Index n) { return std::clamp<Index>(n / 256, 1, 8); }
 
   /// Saves or restores the optimiser (with its annealed learning rate) and the update count;
   /// the policy is saved on its own (see core/archive.hpp).
@@ -318,18 +338,17 @@ class Ppo {
     PolicyInput<Scalar> in, dinput;
     Matrix<Scalar> act;
     ActorCriticCache<Scalar> cache;
-    typename ActorCritic<Scalar>::Evaluation rollout_eval, eval;
+    typename ActorCritic<Scalar>::Evaluation eval;
     RowVector<Scalar> dvalue, dlogp, dentropy;
     Vector<Scalar> grads;  ///< laid out like the policy's arena
   };
 
   /// What an update computes on the way, kept so that the next update reuses its storage.
   struct Workspace {
-    std::vector<Shard> shards;
+    std::vector<Shard> shards, rollout_shards;
     PolicyInput<Scalar> inputs, dinput;
     RowVector<Scalar> adv, old_log_probs, old_values, old_lp, returns, advantages;
-    ActorCriticCache<Scalar> rollout_cache;
-    typename ActorCritic<Scalar>::Evaluation rollout_eval, eval;
+    typename ActorCritic<Scalar>::Evaluation eval;
     std::vector<Index> order;
     std::vector<std::vector<Index>> minibatches;
     PpoLoss<Scalar> loss;

@@ -63,13 +63,23 @@ void share_bonus(B& b, Communicator* comm) {
   });
 }
 
+/// Gives every novelty bonus inside a composed bonus the thread pool (its scoring runs in
+/// fixed shards of columns).
+template <class B>
+void pool_bonus(B& b, ThreadPool* pool) {
+  visit_bonus(b, [&](auto& part) {
+    if constexpr (requires { part.rnd().set_thread_pool(pool); }) part.rnd().set_thread_pool(pool);
+  });
+}
+
 }  // namespace train
 
 /// How an agent runs: on how many threads (never a change of its results), and as one of how
 /// many processes of a data-parallel run.
 struct AgentOptions {
-  /// Threads of one iteration: the environments' steps, PPO's minibatch shards and the decoder
-  /// grid of the VAE update (fixed shards added in a fixed order: the results do not depend on
+  /// Threads of one iteration: the environments' steps (where the environment gains from it,
+  /// env::steps_in_parallel), PPO's minibatch shards, the decoder grid of the VAE update and the
+  /// novelty bonus's scoring (fixed shards added in a fixed order: the results do not depend on
   /// the number).
   unsigned threads = 1;
   /// The processes of a data-parallel run (null: this process alone). Each process steps its
@@ -137,10 +147,12 @@ class Agent {
                Rng(seed).stream(2)()),
         act_rng_(data_stream(seed, 4, options)),
         update_rng_(data_stream(seed, 5, options)) {
-    // One pool for the iteration's parallel work: environments, PPO shards, the decoder grid.
+    // One pool for the iteration's parallel work: environments, PPO shards, the decoder grid,
+    // the novelty bonus's scoring.
     ppo_.set_thread_pool(&venv_.pool());
     if constexpr (requires(ThreadPool * p) { vae_.set_thread_pool(p); })
       vae_.set_thread_pool(&venv_.pool());
+    train::pool_bonus(bonus_, &venv_.pool());
     if (Communicator* comm = options_.communicator) {
       // Data-parallel: shared gradients and statistics; the belief model samples its own
       // batches and noise on each process.
