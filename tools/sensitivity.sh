@@ -17,9 +17,6 @@
 # Then: python3 tools/authors_code/compare_strategy.py --ours RUN... (one variant at a time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-TRAIN=${TRAIN:-./build/release/examples/hyperx-train}
-ROOT=${ROOT:-runs/sensitivity}
-JOBS=${JOBS:-2}
 FRAMES=${FRAMES:-3000000}
 SEEDS=${SEEDS:-1 2 3}
 
@@ -35,4 +32,5 @@ runs() {
   done
 }
 
-runs | TRAIN=$TRAIN ROOT=$ROOT JOBS=$JOBS tools/sweep.sh
+# TRAIN and JOBS as tools/sweep.sh takes them (its defaults: the release build, every core).
+runs | ROOT=${ROOT:-runs/sensitivity} tools/sweep.sh
