@@ -82,6 +82,63 @@ TEST(GradientCheck, GruThroughTimeWithResets) {
   expect_input_gradient("dL/dh0", p.h0, dh0, loss);
 }
 
+// On a pool of two threads a batch runs its steps in two blocks of sequences (19 in blocks of
+// 9 and 10): the gradients through the blocks, their resets and the truncation are exact.
+TEST(GradientCheck, GruInBlocksOfSequencesOnAPool) {
+  constexpr Index I = 3, H = 4, T = 5, B = 19;
+  ASSERT_EQ(nn::Gru<double>::blocks_for(B, 2), 2);
+  Rng rng(31);
+  Arena arena;
+  nn::Gru<double> gru{arena, "gru", I, H, rng};
+  Mat x = random_matrix(I, T * B, rng), h0 = random_matrix(H, B, rng);
+  const Mat g = random_matrix(H, T * B, rng);
+  RowVec masks = RowVec::Ones(T * B);
+  masks(2 * B + 8) = 0;   // last sequence of the first block
+  masks(3 * B + 9) = 0;   // first sequence of the second block
+  masks(4 * B + 18) = 0;  // last sequence of the last block
+  ThreadPool pool(2);
+  const auto loss = [&] {
+    Mat hs;
+    nn::GruCache<double> cache;
+    gru.forward(x, h0, masks, hs, cache, &pool);
+    return weighted_sum(hs, g);
+  };
+  for (const Index truncate : {Index(0), Index(2)}) {
+    SCOPED_TRACE(testing::Message() << "truncate = " << truncate);
+    arena.zero_grad();
+    Mat hs, dx, dh0;
+    nn::GruCache<double> cache;
+    gru.forward(x, h0, masks, hs, cache, &pool);
+    gru.backward(g, cache, &dx, &dh0, truncate, &pool);
+    if (truncate == 0) {
+      expect_arena_gradients(arena, loss);
+      expect_input_gradient("dL/dx", x, dx, loss);
+      expect_input_gradient("dL/dh0", h0, dh0, loss);
+    } else {
+      // Truncated: each sequence alone (one block of one) gives the same gradients.
+      const Mat blocked = arena.grads();
+      arena.zero_grad();
+      for (Index b = 0; b < B; ++b) {
+        Mat xb(I, T), hsb, dxb, dh0b;
+        RowVec mb(T);
+        for (Index t = 0; t < T; ++t) {
+          xb.col(t) = x.col(t * B + b);
+          mb(t) = masks(t * B + b);
+        }
+        Mat gb(H, T);
+        for (Index t = 0; t < T; ++t) gb.col(t) = g.col(t * B + b);
+        nn::GruCache<double> cb;
+        gru.forward(xb, h0.col(b), mb, hsb, cb);
+        gru.backward(gb, cb, &dxb, &dh0b, truncate);
+        for (Index t = 0; t < T; ++t)
+          EXPECT_LT((dxb.col(t) - dx.col(t * B + b)).norm(), 1e-12) << "b " << b << " t " << t;
+        EXPECT_LT((dh0b - dh0.col(b)).norm(), 1e-12) << "b " << b;
+      }
+      EXPECT_LT(relative_error(blocked, arena.grads()), 1e-12);
+    }
+  }
+}
+
 // Truncation every k steps must equal running each window of k steps on its own from the
 // (fixed) state the previous window ended in, and summing those windows' gradients.
 TEST(GradientCheck, GruTruncatedBackpropEqualsIndependentWindows) {

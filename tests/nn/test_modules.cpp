@@ -137,6 +137,43 @@ TEST(Gru, SequenceEqualsRepeatedStepsAndResetsZeroTheState) {
   EXPECT_LT((hs.col((T - 1) * B + 1) - fresh).norm(), 1e-13);
 }
 
+// No pool and pools of 1, 2 and 3 threads (the steps in 1, 1, 2 and 3 blocks of sequences)
+// give the same bits (float, a batch of 20, with a reset, at the encoder's hidden size).
+TEST(Gru, BlocksOfSequencesGiveTheSameBitsOnAnyNumberOfThreads) {
+  constexpr Index I = 24, H = 128, T = 9, B = 20;  // H as the VAE encoder's
+  using MatF = Matrix<float>;
+  struct Result {
+    MatF hs, dx, dh0;
+    Vector<float> grads;
+  };
+  const auto run = [&](ThreadPool* pool) {
+    Rng rng(12);
+    nn::ParameterArena<float> arena;
+    nn::Gru<float> gru(arena, "gru", I, H, rng);
+    const MatF x = random_matrix(I, T * B, rng).cast<float>();
+    const MatF h0 = random_matrix(H, B, rng).cast<float>();
+    const MatF g = random_matrix(H, T * B, rng).cast<float>();
+    RowVector<float> masks = RowVector<float>::Ones(T * B);
+    masks(4 * B + 6) = 0;
+    Result r;
+    nn::GruCache<float> cache;
+    gru.forward(x, h0, masks, r.hs, cache, pool);
+    gru.backward(g, cache, &r.dx, &r.dh0, 0, pool);
+    r.grads = arena.grads();
+    return r;
+  };
+  ASSERT_EQ(nn::Gru<float>::blocks_for(B, 3), 3);
+  const Result alone = run(nullptr);
+  for (const unsigned threads : {1U, 2U, 3U}) {
+    ThreadPool pool(threads);
+    const Result r = run(&pool);
+    EXPECT_TRUE(r.hs == alone.hs) << threads << " threads";
+    EXPECT_TRUE(r.dx == alone.dx) << threads << " threads";
+    EXPECT_TRUE(r.dh0 == alone.dh0) << threads << " threads";
+    EXPECT_TRUE(r.grads == alone.grads) << threads << " threads";
+  }
+}
+
 TEST(Gru, RejectsInputsThatDoNotFitTheLayer) {
   Rng rng(7);
   Arena arena;

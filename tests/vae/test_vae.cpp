@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <sstream>
+#include <tuple>
 
 #include <hyperx/env.hpp>
 #include <hyperx/vae.hpp>

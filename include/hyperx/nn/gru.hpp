@@ -6,11 +6,15 @@
 // W_ih = [W_ir; W_iz; W_in] is 3H x I and W_hh = [W_hr; W_hz; W_hn] is 3H x H, as in torch.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/rng.hpp"
+#include "hyperx/core/thread_pool.hpp"
 #include "hyperx/core/types.hpp"
 #include "hyperx/nn/gemm.hpp"
 #include "hyperx/nn/init.hpp"
@@ -24,15 +28,20 @@ template <class Scalar>
 struct GruCache {
   Index steps = 0;
   Index batch = 0;
-  Matrix<Scalar> x;           ///< I x TB, the input sequence
-  RowVector<Scalar> masks;    ///< 1 x TB reset masks, or empty
-  Matrix<Scalar> h_prev;      ///< H x TB, the state each step started from (after its reset mask)
-  Matrix<Scalar> r, z, n;     ///< H x TB, gate values
-  Matrix<Scalar> hn;          ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
-  Matrix<Scalar> dgi;         ///< 3H x TB scratch: gradient of the input-side pre-activations
-  Matrix<Scalar> dgh;         ///< 3H x TB scratch: gradient of the hidden-side pre-activations
-  Matrix<Scalar> gh;          ///< 3H x B scratch: one step's hidden-side projection
-  Matrix<Scalar> dh, dcarry;  ///< H x B scratch of backward
+  Matrix<Scalar> x;         ///< I x TB, the input sequence
+  RowVector<Scalar> masks;  ///< 1 x TB reset masks, or empty
+  Matrix<Scalar> h_prev;    ///< H x TB, the state each step started from (after its reset mask)
+  Matrix<Scalar> r, z, n;   ///< H x TB, gate values
+  Matrix<Scalar> hn;        ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
+  Matrix<Scalar> dgi;       ///< 3H x TB scratch: gradient of the input-side pre-activations
+  Matrix<Scalar> dgh;       ///< 3H x TB scratch: gradient of the hidden-side pre-activations
+  /// What one block of batch columns needs while its steps run (scratch, never a result).
+  struct Shard {
+    Matrix<Scalar> gh;          ///< 3H x Bs: one step's hidden-side projection
+    Matrix<Scalar> dh, dcarry;  ///< H x Bs, backward
+  };
+  Index shards = 1;          ///< blocks of batch columns the steps ran in (set by forward)
+  std::vector<Shard> shard;  ///< one per block, kept between calls
 };
 
 template <class Scalar>
@@ -75,10 +84,11 @@ class Gru {
   /// `masks` is empty or 1 x TB: before step t the state of sequence b is multiplied by
   /// masks(t * B + b), so a 0 marks the first step of a new task (state reset to zero).
   /// Writes h_1..h_T to `hs` (H x TB) and fills `cache` for `backward`. The input projection
-  /// W_ih x + b_ih of all steps is computed up front as one GEMM; each step then needs only
-  /// the 3H x H by H x B product with W_hh.
+  /// W_ih x + b_ih of all steps is computed up front; each step then needs only the 3H x H by
+  /// H x B product with W_hh. The sequences are independent, so the steps run in blocks of
+  /// sequences on `pool` when one is given (see blocks_for); the result does not depend on it.
   void forward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& h0, const MaskRef& masks,
-               Matrix<Scalar>& hs, GruCache<Scalar>& cache) const {
+               Matrix<Scalar>& hs, GruCache<Scalar>& cache, ThreadPool* pool = nullptr) const {
     const Index H = hidden_size(), B = h0.cols();
     check_sequence("Gru::forward", x, h0, masks);
     const Index T = x.cols() / B;
@@ -86,37 +96,60 @@ class Gru {
     cache.batch = B;
     cache.x = x;
     cache.masks = masks;
-    // gi = W_ih x + b_ih for every step at once (kept in dgi's storage until backward).
+    // gi = W_ih x + b_ih for every step at once (kept in dgi's storage until backward), in
+    // two halves of the columns, which need no sum across them.
     Matrix<Scalar>& gi = cache.dgi;
-    gemm(gi, weight_ih(), x);
-    gi.colwise() += bias_ih().col(0);
+    gi.resize(3 * H, T * B);
+    const Index half = (T * B) / 2;
+    parallel_for(pool, 2, [&](Index i) {
+      const Index c0 = i == 0 ? 0 : half, nc = i == 0 ? half : T * B - half;
+      if (nc == 0) return;
+      auto out = gi.middleCols(c0, nc);
+      gemm(out, weight_ih(), x.middleCols(c0, nc));
+      out.colwise() += bias_ih().col(0);
+    });
     cache.h_prev.resize(H, T * B);
     cache.r.resize(H, T * B);
     cache.z.resize(H, T * B);
     cache.n.resize(H, T * B);
     cache.hn.resize(H, T * B);
     hs.resize(H, T * B);
-    Matrix<Scalar>& gh = cache.gh;
-    gh.resize(3 * H, B);
-    for (Index t = 0; t < T; ++t) {
-      auto hp = cache.h_prev.middleCols(t * B, B);
-      if (t == 0)
-        hp = h0;
-      else
-        hp = hs.middleCols((t - 1) * B, B);
-      if (masks.size() > 0) hp = hp * masks.segment(t * B, B).asDiagonal();
-      gemm(gh, weight_hh(), hp);
-      gh.colwise() += bias_hh().col(0);
-      cell(gi.middleCols(t * B, B), gh, hp, cache.r.middleCols(t * B, B),
-           cache.z.middleCols(t * B, B), cache.n.middleCols(t * B, B),
-           cache.hn.middleCols(t * B, B), hs.middleCols(t * B, B));
-    }
+    // The batch's sequences are independent: their steps run in blocks of columns.
+    start_shards(cache, B, pool ? pool->threads() : 1);
+    parallel_for(pool, cache.shards, [&](Index s) {
+      const auto [b0, nb] = shard_columns(cache, s);
+      Matrix<Scalar>& gh = cache.shard[std::size_t(s)].gh;
+      gh.resize(3 * H, nb);
+      for (Index t = 0; t < T; ++t) {
+        const Index c = t * B + b0;
+        auto hp = cache.h_prev.middleCols(c, nb);
+        if (t == 0)
+          hp = h0.middleCols(b0, nb);
+        else
+          hp = hs.middleCols(c - B, nb);
+        if (masks.size() > 0) hp = hp * masks.segment(c, nb).asDiagonal();
+        gemm(gh, weight_hh(), hp);
+        gh.colwise() += bias_hh().col(0);
+        cell(gi.middleCols(c, nb), gh, hp, cache.r.middleCols(c, nb), cache.z.middleCols(c, nb),
+             cache.n.middleCols(c, nb), cache.hn.middleCols(c, nb), hs.middleCols(c, nb));
+      }
+    });
+  }
+
+  /// The steps of a batch of B sequences run in blocks_for(B, threads) blocks of at least
+  /// `min_block_width` sequences, one per thread at most. Each block's products give its
+  /// columns the bits one product over the whole batch gives them (Eigen's kernel blocks a
+  /// product's depth by the depth alone, and every column is its own dot products), so the
+  /// result is the same for any number of blocks: tested on 1, 2 and 3 threads.
+  static constexpr Index min_block_width = 4;
+  [[nodiscard]] static Index blocks_for(Index B, unsigned threads) {
+    return std::clamp<Index>(B / min_block_width, 1, Index(threads));
   }
 
   /// Forward without reset masks.
   void forward(const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& h0, Matrix<Scalar>& hs,
-               GruCache<Scalar>& cache) const {
-    forward(x, h0, RowVector<Scalar>(), hs, cache);
+               GruCache<Scalar>& cache, ThreadPool* pool = nullptr) const {
+    forward(x, h0, RowVector<Scalar>(), hs, cache, pool);
   }
 
   /// Backpropagation through time from dL/dh_t for every step (dhs, H x TB), through the
@@ -125,9 +158,10 @@ class Gru {
   /// Accumulates the parameter gradients; sets dL/dx (I x TB) and dL/dh0 (H x B) when those
   /// pointers are not null. With `truncate` = k > 0 the gradient is not carried from step t
   /// back into h_{t-1} when t is a multiple of k: truncated BPTT over windows of k steps, as
-  /// if the state were detached every k steps.
+  /// if the state were detached every k steps. The steps run in the forward pass's blocks, on
+  /// `pool` when one is given; the result does not depend on it.
   void backward(const MatrixRef<Scalar>& dhs, GruCache<Scalar>& cache, Matrix<Scalar>* dx,
-                Matrix<Scalar>* dh0, Index truncate = 0) {
+                Matrix<Scalar>* dh0, Index truncate = 0, ThreadPool* pool = nullptr) {
     const Index H = hidden_size(), B = cache.batch, T = cache.steps;
     detail::require(T > 0, "Gru::backward: the cache is empty (run forward first)");
     detail::require_shape("Gru::backward: dhs", dhs, H, T * B);
@@ -135,39 +169,52 @@ class Gru {
     detail::require(truncate >= 0, "Gru::backward: truncate must be >= 0, got ", truncate);
     cache.dgi.resize(3 * H, T * B);
     cache.dgh.resize(3 * H, T * B);
-    Matrix<Scalar>& dh = cache.dh;
-    Matrix<Scalar>& dcarry = cache.dcarry;
-    dh.resize(H, B);
-    dcarry.setZero(H, B);
+    if (dh0) dh0->resize(H, B);
     const auto Whh = weight_hh();
-    for (Index t = T; t-- > 0;) {
-      const Index c = t * B;
-      dh = dhs.middleCols(c, B) + dcarry;
-      const auto r = cache.r.middleCols(c, B).array();
-      const auto z = cache.z.middleCols(c, B).array();
-      const auto n = cache.n.middleCols(c, B).array();
-      const auto hn = cache.hn.middleCols(c, B).array();
-      const auto hp = cache.h_prev.middleCols(c, B).array();
-      // dL/d(pre-activation) of each gate:
-      //   n: dh (1 - z)(1 - n^2);  z: dh (h_{t-1} - n) z (1 - z);  r: dn_pre * hn * r (1 - r).
-      auto dan = cache.dgi.block(2 * H, c, H, B).array();
-      dan = dh.array() * (Scalar(1) - z) * (Scalar(1) - n.square());
-      cache.dgi.block(0, c, H, B).array() = dan * hn * r * (Scalar(1) - r);
-      cache.dgi.block(H, c, H, B).array() = dh.array() * (hp - n) * z * (Scalar(1) - z);
-      cache.dgh.block(0, c, 2 * H, B) = cache.dgi.block(0, c, 2 * H, B);
-      cache.dgh.block(2 * H, c, H, B).array() = dan * r;
-      // dL/dh_{t-1} = dh * z + W_hh^T dgh, then through the reset mask.
-      dcarry.array() = dh.array() * z;
-      gemm_add(dcarry, Whh.transpose(), cache.dgh.middleCols(c, B));
-      if (masks.size() > 0) dcarry = dcarry * masks.segment(c, B).asDiagonal();
-      if (t == 0 && dh0) *dh0 = dcarry;
-      if (truncate > 0 && t % truncate == 0) dcarry.setZero();
-    }
-    gemm_add(arena_->grad(w_ih_), cache.dgi, cache.x.transpose());
-    arena_->grad(b_ih_) += cache.dgi.rowwise().sum();
-    gemm_add(arena_->grad(w_hh_), cache.dgh, cache.h_prev.transpose());
-    arena_->grad(b_hh_) += cache.dgh.rowwise().sum();
-    if (dx) gemm(*dx, weight_ih().transpose(), cache.dgi);
+    // Back through the steps, in the forward pass's blocks of columns.
+    parallel_for(pool, cache.shards, [&](Index s) {
+      const auto [b0, nb] = shard_columns(cache, s);
+      Matrix<Scalar>& dh = cache.shard[std::size_t(s)].dh;
+      Matrix<Scalar>& dcarry = cache.shard[std::size_t(s)].dcarry;
+      dh.resize(H, nb);
+      dcarry.setZero(H, nb);
+      for (Index t = T; t-- > 0;) {
+        const Index c = t * B + b0;
+        dh = dhs.middleCols(c, nb) + dcarry;
+        const auto r = cache.r.middleCols(c, nb).array();
+        const auto z = cache.z.middleCols(c, nb).array();
+        const auto n = cache.n.middleCols(c, nb).array();
+        const auto hn = cache.hn.middleCols(c, nb).array();
+        const auto hp = cache.h_prev.middleCols(c, nb).array();
+        // dL/d(pre-activation) of each gate:
+        //   n: dh (1 - z)(1 - n^2);  z: dh (h_{t-1} - n) z (1 - z);  r: dn_pre * hn * r (1 - r).
+        auto dan = cache.dgi.block(2 * H, c, H, nb).array();
+        dan = dh.array() * (Scalar(1) - z) * (Scalar(1) - n.square());
+        cache.dgi.block(0, c, H, nb).array() = dan * hn * r * (Scalar(1) - r);
+        cache.dgi.block(H, c, H, nb).array() = dh.array() * (hp - n) * z * (Scalar(1) - z);
+        cache.dgh.block(0, c, 2 * H, nb) = cache.dgi.block(0, c, 2 * H, nb);
+        cache.dgh.block(2 * H, c, H, nb).array() = dan * r;
+        // dL/dh_{t-1} = dh * z + W_hh^T dgh, then through the reset mask.
+        dcarry.array() = dh.array() * z;
+        gemm_add(dcarry, Whh.transpose(), cache.dgh.middleCols(c, nb));
+        if (masks.size() > 0) dcarry = dcarry * masks.segment(c, nb).asDiagonal();
+        if (t == 0 && dh0) dh0->middleCols(b0, nb) = dcarry;
+        if (truncate > 0 && t % truncate == 0) dcarry.setZero();
+      }
+    });
+    // The parameter gradients sum over all steps: two tasks of about equal work (the 3H x H
+    // product with h_{t-1}, against the 3H x I product with x and dL/dx), each one product as
+    // on one thread, so the sums never depend on the thread count.
+    parallel_for(pool, 2, [&](Index i) {
+      if (i == 0) {
+        gemm_add(arena_->grad(w_hh_), cache.dgh, cache.h_prev.transpose());
+        arena_->grad(b_hh_) += cache.dgh.rowwise().sum();
+      } else {
+        gemm_add(arena_->grad(w_ih_), cache.dgi, cache.x.transpose());
+        arena_->grad(b_ih_) += cache.dgi.rowwise().sum();
+        if (dx) gemm(*dx, weight_ih().transpose(), cache.dgi);
+      }
+    });
   }
 
   /// The projections and gates of one acting step (caller-owned, reused across steps).
@@ -196,6 +243,18 @@ class Gru {
 
  private:
   [[nodiscard]] const ParameterArena<Scalar>& carena() const { return *arena_; }
+
+  static void start_shards(GruCache<Scalar>& cache, Index B, unsigned threads) {
+    cache.shards = blocks_for(B, threads);
+    if (Index(cache.shard.size()) < cache.shards) cache.shard.resize(std::size_t(cache.shards));
+  }
+  /// First column and width of block s of the batch.
+  [[nodiscard]] static std::pair<Index, Index> shard_columns(const GruCache<Scalar>& cache,
+                                                             Index s) {
+    const Index B = cache.batch, S = cache.shards;
+    const Index b0 = s * B / S, b1 = (s + 1) * B / S;
+    return {b0, b1 - b0};
+  }
 
   void check_sequence(const char* where, const MatrixRef<Scalar>& x, const MatrixRef<Scalar>& h0,
                       const MaskRef& masks) const {

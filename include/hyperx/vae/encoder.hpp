@@ -69,6 +69,10 @@ class RnnEncoder {
   [[nodiscard]] Index hidden_size() const { return gru_.hidden_size(); }
   [[nodiscard]] nn::Gru<Scalar>& gru() { return gru_; }
 
+  /// The GRU's sequence passes run their blocks of sequences on `pool` (null: on the calling
+  /// thread); the result is the same either way. The pool must outlive its use here.
+  void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
+
   /// The prior b_0 for n environments (the heads applied to a zero hidden state).
   [[nodiscard]] Belief<Scalar> prior(Index n) const {
     EncoderCache<Scalar> c;
@@ -120,7 +124,7 @@ class RnnEncoder {
     c.h.resize(hidden_size(), (T + 1) * B);
     c.h.leftCols(B).setZero();
     c.h0.setZero(hidden_size(), B);
-    gru_.forward(c.gru_in, c.h0, c.hs, c.gru);
+    gru_.forward(c.gru_in, c.h0, c.hs, c.gru, pool_);
     c.h.rightCols(T * B) = c.hs;
     heads(c.h, out, c);
   }
@@ -161,7 +165,7 @@ class RnnEncoder {
     detail::require(T > 0, "RnnEncoder::backward: no encoding to differentiate (run encode first)");
     const Matrix<Scalar>& dh = backward_heads(dmean, dlogvar, c);
     // The prior's columns start from a constant zero state: nothing flows further from them.
-    gru_.backward(dh.rightCols(T * B), c.gru, &c.dx, nullptr, tbptt_);
+    gru_.backward(dh.rightCols(T * B), c.gru, &c.dx, nullptr, tbptt_, pool_);
     backward_inputs(c.dx, c);
   }
 
@@ -192,7 +196,7 @@ class RnnEncoder {
     masks.setOnes(T * B);
     masks.tail((T - 1) * B) = c.keep.head((T - 1) * B);
     Matrix<Scalar>& hs = c.hs;
-    gru_.forward(c.gru_in, h0, masks, hs, c.gru);
+    gru_.forward(c.gru_in, h0, masks, hs, c.gru, pool_);
     c.h.resize(hidden_size(), T * B);
     c.h.leftCols(B) = h0;
     c.h.rightCols((T - 1) * B) = hs.leftCols((T - 1) * B) * masks.tail((T - 1) * B).asDiagonal();
@@ -213,7 +217,7 @@ class RnnEncoder {
     Matrix<Scalar>& dhs = c.dhs;
     dhs.setZero(hidden_size(), T * B);
     dhs.leftCols((T - 1) * B) = dh.rightCols((T - 1) * B) * c.keep.head((T - 1) * B).asDiagonal();
-    gru_.backward(dhs, c.gru, &c.dx, nullptr, 0);
+    gru_.backward(dhs, c.gru, &c.dx, nullptr, 0, pool_);
     backward_inputs(c.dx, c);
   }
 
@@ -309,6 +313,7 @@ class RnnEncoder {
   nn::Gru<Scalar> gru_;
   std::optional<nn::Mlp<Scalar>> after_;
   nn::Linear<Scalar> mu_, logvar_;
+  ThreadPool* pool_ = nullptr;
 };
 
 }  // namespace hyperx::vae

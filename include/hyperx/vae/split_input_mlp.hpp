@@ -95,58 +95,86 @@ class SplitInputMlp {
                       const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs,
                       Matrix<Scalar>* dZ, Matrix<Scalar>* dE, Scalar scale = 1,
                       ThreadPool* pool = nullptr) {
+    begin_grid(Z, E, target, pairs, scale, pool ? pool->threads() : 1);
+    parallel_for(pool, grid_shards(), [&](Index s, unsigned worker) { run_grid_shard(s, worker); });
+    return end_grid(dZ, dE);
+  }
+
+  /// weighted_mse in its three parts, so that one parallel loop can run the shards of several
+  /// grids (the VAE's reward and state decoders): begin_grid (checks and the first layer's two
+  /// halves), run_grid_shard for every shard in [0, grid_shards()) on any of `threads`
+  /// threads, in any order, and end_grid (the shards' sums in shard order, and the first
+  /// layer's gradients). Z, E, target and pairs must outlive end_grid.
+  void begin_grid(const MatrixRef<Scalar>& Z, const MatrixRef<Scalar>& E,
+                  const MatrixRef<Scalar>& target, const DecodePairs<Scalar>& pairs, Scalar scale,
+                  unsigned threads) {
     check(Z, E, target, pairs);
     first_layer(Z, E, A_, C_);
     const Index h1 = first_->out_features();
     dA_.setZero(h1, Z.cols());
     dC_.setZero(h1, E.cols());
-    const Index S = pairs.shards();
-    const unsigned threads = pool ? pool->threads() : 1;
     if (scratch_.size() < threads) scratch_.resize(threads);
-    if (Index(shards_.size()) < S) shards_.resize(std::size_t(S));
+    if (Index(shards_.size()) < pairs.shards()) shards_.resize(std::size_t(pairs.shards()));
+    grid_.Z.emplace(Z);
+    grid_.E.emplace(E);
+    grid_.target.emplace(target);
+    grid_.pairs = &pairs;
+    grid_.scale = scale;
+  }
+  [[nodiscard]] Index grid_shards() const {
+    detail::require(grid_.pairs != nullptr, "SplitInputMlp: no grid begun (call begin_grid)");
+    return grid_.pairs->shards();
+  }
+  /// One shard: its pairs in chunks, forward, loss and backward fused per chunk so that the
+  /// working set stays in cache. The chunk's first-layer gradient is scattered into dA and dC
+  /// (columns no other shard touches); the later layers' gradients go to the shard's buffer.
+  /// `worker` < the begin_grid's `threads` picks the scratch storage.
+  void run_grid_shard(Index s, unsigned worker) {
+    const DecodePairs<Scalar>& pairs = *grid_.pairs;
+    const MatrixRef<Scalar>& target = *grid_.target;
     const Index g_begin = rest_ ? rest_->parameters_begin() : 0;
     const Index g_size = rest_ ? rest_->parameters_end() - g_begin : 0;
-    // One shard: its pairs in chunks, forward, loss and backward fused per chunk so that the
-    // working set stays in cache. The chunk's first-layer gradient is scattered into dA and dC
-    // (columns no other shard touches); the later layers' gradients go to the shard's buffer.
-    const auto run_shard = [&](Index s, unsigned worker) {
-      Shard& out = shards_[std::size_t(s)];
-      Scratch& w = scratch_[worker];
-      out.loss = 0;  // accumulated in double: up to ~1e5 terms
-      out.grads.setZero(g_size);
-      const nn::GradientTarget<Scalar> grads{out.grads.data(), g_begin};
-      const auto [begin, end] = pairs.shard(s);
-      // Chunks of equal width (the last one padded with columns of zero gradient), so that
-      // the matrices keep their size from chunk to chunk and shard to shard.
-      const Index chunks = (end - begin + chunk - 1) / chunk;
-      const Index width = chunks > 0 ? (end - begin + chunks - 1) / chunks : 0;
-      for (Index g0 = begin; g0 < end; g0 += width) {
-        const Index n = std::min(width, end - g0);
-        Matrix<Scalar>& p = w.cache.input();
-        gather_first_layer(A_, C_, pairs, g0, n, p, width);
-        if (rest_) nn::activate(nn::Activation::ReLU, p);
-        const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
-        w.dy.resize(out_dim_, width);
-        for (Index j = 0; j < n; ++j) {
-          const Scalar wj = pairs.weight[std::size_t(g0 + j)] / Scalar(out_dim_);
-          w.dy.col(j) = y.col(j) - target.col(pairs.e[g0 + j]);
-          out.loss += double(wj * w.dy.col(j).squaredNorm());
-          w.dy.col(j) *= Scalar(2) * wj * scale;
-        }
-        w.dy.rightCols(width - n).setZero();
-        if (rest_) {
-          rest_->backward(w.dy, w.cache, &w.dh, grads);
-          nn::activation_backward(nn::Activation::ReLU, w.cache.a[0], w.dh);
-        } else {
-          w.dh.swap(w.dy);
-        }
-        for (Index j = 0; j < n; ++j) {
-          dA_.col(pairs.z[g0 + j]) += w.dh.col(j);
-          dC_.col(pairs.e[g0 + j]) += w.dh.col(j);
-        }
+    Shard& out = shards_[std::size_t(s)];
+    Scratch& w = scratch_[worker];
+    out.loss = 0;  // accumulated in double: up to ~1e5 terms
+    out.grads.setZero(g_size);
+    const nn::GradientTarget<Scalar> grads{out.grads.data(), g_begin};
+    const auto [begin, end] = pairs.shard(s);
+    // Chunks of equal width (the last one padded with columns of zero gradient), so that the
+    // matrices keep their size from chunk to chunk and shard to shard.
+    const Index chunks = (end - begin + chunk - 1) / chunk;
+    const Index width = chunks > 0 ? (end - begin + chunks - 1) / chunks : 0;
+    for (Index g0 = begin; g0 < end; g0 += width) {
+      const Index n = std::min(width, end - g0);
+      Matrix<Scalar>& p = w.cache.input();
+      gather_first_layer(A_, C_, pairs, g0, n, p, width);
+      if (rest_) nn::activate(nn::Activation::ReLU, p);
+      const Matrix<Scalar>& y = rest_ ? rest_->forward_cached(w.cache) : p;
+      w.dy.resize(out_dim_, width);
+      for (Index j = 0; j < n; ++j) {
+        const Scalar wj = pairs.weight[std::size_t(g0 + j)] / Scalar(out_dim_);
+        w.dy.col(j) = y.col(j) - target.col(pairs.e[g0 + j]);
+        out.loss += double(wj * w.dy.col(j).squaredNorm());
+        w.dy.col(j) *= Scalar(2) * wj * grid_.scale;
       }
-    };
-    parallel_for(pool, S, run_shard);
+      w.dy.rightCols(width - n).setZero();
+      if (rest_) {
+        rest_->backward(w.dy, w.cache, &w.dh, grads);
+        nn::activation_backward(nn::Activation::ReLU, w.cache.a[0], w.dh);
+      } else {
+        w.dh.swap(w.dy);
+      }
+      for (Index j = 0; j < n; ++j) {
+        dA_.col(pairs.z[g0 + j]) += w.dh.col(j);
+        dC_.col(pairs.e[g0 + j]) += w.dh.col(j);
+      }
+    }
+  }
+  /// The loss of the grid; its gradients added (see weighted_mse).
+  Scalar end_grid(Matrix<Scalar>* dZ, Matrix<Scalar>* dE) {
+    const Index S = grid_shards();
+    const Index g_begin = rest_ ? rest_->parameters_begin() : 0;
+    const Index g_size = rest_ ? rest_->parameters_end() - g_begin : 0;
     // The shards' results, added in shard order.
     double loss = 0;
     const nn::GradientTarget<Scalar> arena = first_->arena_gradient_target();
@@ -155,12 +183,18 @@ class SplitInputMlp {
       loss += sh.loss;
       if (g_size > 0) Eigen::Map<Vector<Scalar>>(arena.data + g_begin, g_size) += sh.grads;
     }
+    const MatrixRef<Scalar>& Z = *grid_.Z;
+    const MatrixRef<Scalar>& E = *grid_.E;
     const auto W = first_->weight();
     nn::gemm_add(first_->weight_grad().leftCols(latent_dim_), dA_, Z.transpose());
     nn::gemm_add(first_->weight_grad().rightCols(embed_dim_), dC_, E.transpose());
     first_->bias_grad() += dC_.rowwise().sum();
     if (dZ) nn::gemm_add(*dZ, W.leftCols(latent_dim_).transpose(), dA_);
     if (dE) nn::gemm_add(*dE, W.rightCols(embed_dim_).transpose(), dC_);
+    grid_.Z.reset();
+    grid_.E.reset();
+    grid_.target.reset();
+    grid_.pairs = nullptr;
     return static_cast<Scalar>(loss);
   }
 
@@ -290,6 +324,12 @@ class SplitInputMlp {
     Matrix<Scalar> A, C;
     nn::MlpCache<Scalar> cache;
   };
+  /// The grid begun by begin_grid: views of its inputs until end_grid.
+  struct Grid {
+    std::optional<MatrixRef<Scalar>> Z, E, target;
+    const DecodePairs<Scalar>* pairs = nullptr;
+    Scalar scale = 1;
+  };
   /// What one shard adds to the result.
   struct Shard {
     Vector<Scalar> grads;  ///< gradients of the layers after the first
@@ -305,6 +345,7 @@ class SplitInputMlp {
   Scoring scoring_;
   std::vector<Shard> shards_;
   std::vector<Index> owner_;
+  Grid grid_;
 };
 
 }  // namespace hyperx::vae

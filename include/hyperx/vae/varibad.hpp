@@ -158,23 +158,56 @@ class VariBad {
     Matrix<Scalar>* dz_ptr = backward ? &w.dz : nullptr;
     ElboLosses out;
 
+    // With gradients, the factorised grids of both decoders run their shards in one parallel
+    // loop (begin_grid ... end_grid), so that the threads share the 2 x 15 shards evenly.
+    const bool one_loop = backward && mode == GridMode::Factorised && plan.decodes.size() > 0;
+    const unsigned threads = pool_ ? pool_->threads() : 1;
     if (reward_) {
       max_rew_ = std::max(max_rew_, double(batch.rewards.cwiseAbs().maxCoeff()));
       reward_targets(batch.rewards, w.target);
       TransitionEmbedding<Scalar>& emb = w.reward;
       reward_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
       emb.de.setZero(emb.e.rows(), emb.e.cols());
-      out.reward = decode(reward_->mlp(), w.z, emb.e, w.target, plan.decodes, dz_ptr,
-                          backward ? &emb.de : nullptr, Scalar(c.rew_loss_coeff), mode);
-      if (backward) reward_->backward_embedding(emb, emb.de);
+      if (one_loop) {
+        reward_->mlp().begin_grid(w.z, emb.e, w.target, plan.decodes, Scalar(c.rew_loss_coeff),
+                                  threads);
+      } else {
+        out.reward = decode(reward_->mlp(), w.z, emb.e, w.target, plan.decodes, dz_ptr,
+                            backward ? &emb.de : nullptr, Scalar(c.rew_loss_coeff), mode);
+        if (backward) reward_->backward_embedding(emb, emb.de);
+      }
     }
     if (state_) {
       TransitionEmbedding<Scalar>& emb = w.state;
       state_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
       emb.de.setZero(emb.e.rows(), emb.e.cols());
-      out.state = decode(state_->mlp(), w.z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
-                         backward ? &emb.de : nullptr, Scalar(c.state_loss_coeff), mode);
-      if (backward) state_->backward_embedding(emb, emb.de);
+      if (one_loop) {
+        state_->mlp().begin_grid(w.z, emb.e, batch.next_obs, plan.decodes,
+                                 Scalar(c.state_loss_coeff), threads);
+      } else {
+        out.state = decode(state_->mlp(), w.z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
+                           backward ? &emb.de : nullptr, Scalar(c.state_loss_coeff), mode);
+        if (backward) state_->backward_embedding(emb, emb.de);
+      }
+    }
+    if (one_loop) {
+      SplitInputMlp<Scalar>* rew = reward_ ? &reward_->mlp() : nullptr;
+      SplitInputMlp<Scalar>* st = state_ ? &state_->mlp() : nullptr;
+      const Index nr = rew ? rew->grid_shards() : 0, ns = st ? st->grid_shards() : 0;
+      parallel_for(pool_, nr + ns, [&](Index i, unsigned worker) {
+        if (i < nr)
+          rew->run_grid_shard(i, worker);
+        else
+          st->run_grid_shard(i - nr, worker);
+      });
+      if (rew) {
+        out.reward = rew->end_grid(dz_ptr, &w.reward.de);
+        reward_->backward_embedding(w.reward, w.reward.de);
+      }
+      if (st) {
+        out.state = st->end_grid(dz_ptr, &w.state.de);
+        state_->backward_embedding(w.state, w.state.de);
+      }
     }
     if (task_) {
       if (backward) {
@@ -258,10 +291,13 @@ class VariBad {
     return losses;
   }
 
-  /// The decoder grid of `update` and `elbo` runs its shards (one trajectory each) on `pool`
-  /// (null: on the calling thread); the result is the same either way. The pool must outlive
-  /// its use here.
-  void set_thread_pool(ThreadPool* pool) { pool_ = pool; }
+  /// The decoder grid of `update` and `elbo` runs its shards (one trajectory each) on `pool`,
+  /// and the encoder its blocks of sequences (null: on the calling thread); the result is the
+  /// same either way. The pool must outlive its use here.
+  void set_thread_pool(ThreadPool* pool) {
+    pool_ = pool;
+    encoder_.set_thread_pool(pool);
+  }
   /// Data-parallel training: each update's gradient is averaged over `comm`'s processes (each
   /// samples its batch from its own buffer), and the reward targets' scale is the largest
   /// reward any process has seen. Null: this process alone.
