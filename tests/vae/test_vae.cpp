@@ -143,7 +143,8 @@ TEST(VaeGrid, ShardsOnAnyNumberOfThreadsGiveBitIdenticalResults) {
   c.state_dim = 4;
   c.action_dim = 2;
   const Index T = 20;
-  const std::vector<Index> lengths{20, 20, 13, 20, 0, 7};
+  // 9 trajectories: the encoder's GRU runs them in 1, 2 and 2 blocks on 1, 2 and 3 threads.
+  const std::vector<Index> lengths{20, 20, 13, 20, 0, 7, 20, 5, 16};
   Rng rng(6);
   const auto batch = random_batch<float>(T, lengths, rng, 4, 2);
   Matrix<float> eps(c.latent_dim, (T + 1) * Index(lengths.size()));
@@ -156,16 +157,30 @@ TEST(VaeGrid, ShardsOnAnyNumberOfThreadsGiveBitIdenticalResults) {
     model.set_thread_pool(pool);
     model.parameters().zero_grad();
     const ElboLosses l = model.elbo(batch, eps, plan, true);
-    return std::make_pair(l.total, Vector<float>(model.parameters().grads()));
+    // The error bonus of every transition (1,000 scored in 7 shards), same posterior sample.
+    Rng brng(9);
+    const auto cols = [&](Index rows) {
+      Matrix<float> m(rows, 1000);
+      for (Index i = 0; i < m.size(); ++i) m(i) = float(brng.uniform(-1, 1));
+      return m;
+    };
+    Belief<float> posterior{cols(c.latent_dim), cols(c.latent_dim)};
+    const RowVector<float> err =
+        model.reconstruction_error(posterior, cols(4), cols(2), cols(1), cols(4));
+    return std::make_tuple(l.total, Vector<float>(model.parameters().grads()), err);
   };
   const auto serial = run(nullptr);
-  ASSERT_GT(serial.second.norm(), 0.0f);
+  ASSERT_GT(std::get<1>(serial).norm(), 0.0f);
+  ASSERT_GT(std::get<2>(serial).norm(), 0.0f);
   for (unsigned threads : {1u, 2u, 3u}) {
     ThreadPool pool(threads);
     const auto threaded = run(&pool);
-    EXPECT_EQ(threaded.first, serial.first) << threads << " threads";
-    ASSERT_EQ(threaded.second.size(), serial.second.size());
-    EXPECT_TRUE(threaded.second == serial.second) << threads << " threads: gradients differ";
+    EXPECT_EQ(std::get<0>(threaded), std::get<0>(serial)) << threads << " threads";
+    ASSERT_EQ(std::get<1>(threaded).size(), std::get<1>(serial).size());
+    EXPECT_TRUE(std::get<1>(threaded) == std::get<1>(serial))
+        << threads << " threads: gradients differ";
+    EXPECT_TRUE(std::get<2>(threaded) == std::get<2>(serial))
+        << threads << " threads: error bonus differs";
   }
 }
 

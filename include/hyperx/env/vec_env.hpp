@@ -190,11 +190,7 @@ class VecEnv {
   /// f(i) for every environment: on the pool where E gains from it (steps_in_parallel).
   template <class F>
   void for_each_env(F&& f) {
-    if constexpr (steps_in_parallel<E>()) {
-      pool_->parallel_for(num_envs(), f);
-    } else {
-      for (Index i = 0; i < num_envs(); ++i) f(i);
-    }
+    parallel_for(steps_in_parallel<E>() ? pool_.get() : nullptr, num_envs(), f);
   }
 
   void check_actions(const Matrix<double>& actions) const {
