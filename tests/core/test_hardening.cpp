@@ -211,6 +211,36 @@ TEST(Archive, LengthsAreBoundedByTheFileBeforeAnythingIsAllocated) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
 }
 
+TEST(Archive, ASequenceOfZeroColumnsCannotSizeAnAllocation) {
+  // rows x 0 elements take no bytes, so only the width can refuse a huge length for a string
+  // or a vector, which is sized by its rows alone.
+  const auto corrupt = [](const auto& value) {
+    std::ostringstream out(std::ios::binary);
+    {
+      ArchiveWriter ar(out);
+      ar("s", value);
+      ar.finish();
+    }
+    std::string bytes = out.str();
+    const std::size_t rows_at = sizeof detail::kArchiveMagic + 4 + 1 + 1;
+    const std::uint64_t rows = (std::uint64_t(1) << 49) + 6, cols = 0;
+    std::memcpy(bytes.data() + rows_at, &rows, sizeof rows);
+    std::memcpy(bytes.data() + rows_at + sizeof rows, &cols, sizeof cols);
+    return bytes;
+  };
+  const auto load = [](const std::string& bytes, auto value) {
+    return error_of([&] {
+      std::istringstream in(bytes, std::ios::binary);
+      ArchiveReader ar(in);
+      ar("s", value);
+    });
+  };
+  const std::string expected =
+      "checkpoint entry 's': a sequence of 562949953421318 elements in 0 columns, expected 1";
+  EXPECT_CONTAINS(load(corrupt(std::string("run-name")), std::string()), expected);
+  EXPECT_CONTAINS(load(corrupt(std::vector<float>{1, 2}), std::vector<float>()), expected);
+}
+
 TEST(Archive, FlagsTrailingBytesAndImpossibleStatisticsAreRejected) {
   RunningMeanStd rms(2);
   rms.update(Matrix<double>::Random(2, 5));

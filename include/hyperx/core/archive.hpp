@@ -221,6 +221,7 @@ class ArchiveReader {
       raw(value.data(), sizeof(S) * std::size_t(value.size()), path);
     } else if constexpr (std::is_same_v<T, std::string>) {
       const ArchiveEntry e = header(path, detail::type_code<char>());
+      require_column(path, e);
       require_bytes(path, e.rows, e.cols, 1);
       value.resize(std::size_t(e.rows));
       raw(value.data(), value.size(), path);
@@ -228,6 +229,7 @@ class ArchiveReader {
       using E = typename T::value_type;
       if constexpr (std::is_arithmetic_v<E> && !std::is_same_v<E, bool>) {
         const ArchiveEntry e = header(path, detail::type_code<E>());
+        require_column(path, e);
         require_bytes(path, e.rows, e.cols, sizeof(E));
         resize_or_check(path, value, e.rows);
         raw(value.data(), sizeof(E) * value.size(), path);
@@ -313,6 +315,13 @@ class ArchiveReader {
     detail::require(fits, "checkpoint entry '", path, "': ", rows, "x", cols,
                     " elements do not fit into the ", left_,
                     " bytes left in the file (corrupt length?)");
+  }
+  /// A string or vector is written as one column of `rows` elements. Any other width is a
+  /// corrupt entry, and must be refused before `rows` sizes an allocation: with 0 columns the
+  /// byte bound below holds for every `rows`.
+  static void require_column(const std::string& path, const ArchiveEntry& e) {
+    detail::require(e.cols == 1, "checkpoint entry '", path, "': a sequence of ", e.rows,
+                    " elements in ", e.cols, " columns, expected 1 column (corrupt file?)");
   }
   ArchiveEntry header(const std::string& path, std::uint8_t type) {
     ArchiveEntry e;
