@@ -83,8 +83,10 @@ set_target_properties(hyperx_native PROPERTIES EXPORT_NAME native)
 # -march=native brings FMA, and GCC's default -ffp-contract=fast then fuses a * b + c where it
 # inlines: one function compiled into two translation units (a program and hyperx::agents) can
 # round differently in the last bit, and an Actor would no longer reproduce the evaluation it
-# deploys. Contraction off: every translation unit computes the same bits.
-target_compile_options(hyperx_native INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+# deploys. Contraction off: every translation unit computes the same bits (the project's own
+# targets get the same flag, hyperx_project_options below).
+set(HYPERX_SAME_BITS_FLAGS $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+target_compile_options(hyperx_native INTERFACE ${HYPERX_SAME_BITS_FLAGS})
 target_compile_options(hyperx_native INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-march=native>
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized;-Wno-uninitialized>)
@@ -145,9 +147,9 @@ endif()
 add_library(hyperx_project_options INTERFACE)
 # Release: -O3, but -O2 for the tests (targets with the property HYPERX_TEST), whose own speed
 # matters little and which compile a third faster (docs/performance.md, "Compile time").
-# -ffp-contract=off as in hyperx::native: the same bits from every translation unit.
-target_compile_options(hyperx_project_options INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Werror -ffp-contract=off>
+# HYPERX_SAME_BITS_FLAGS as in hyperx::native: the same bits from every translation unit.
+target_compile_options(hyperx_project_options INTERFACE ${HYPERX_SAME_BITS_FLAGS}
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Werror>
   $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<CONFIG:Release>>:$<IF:$<BOOL:$<TARGET_PROPERTY:HYPERX_TEST>>,-O2,-O3>>)
 if(HYPERX_NATIVE)
   target_compile_options(hyperx_project_options INTERFACE -march=native)

@@ -36,12 +36,12 @@ struct GruCache {
   Matrix<Scalar> dgi;       ///< 3H x TB scratch: gradient of the input-side pre-activations
   Matrix<Scalar> dgh;       ///< 3H x TB scratch: gradient of the hidden-side pre-activations
   /// What one block of batch columns needs while its steps run (scratch, never a result).
-  struct Shard {
+  struct Block {
     Matrix<Scalar> gh;          ///< 3H x Bs: one step's hidden-side projection
     Matrix<Scalar> dh, dcarry;  ///< H x Bs, backward
   };
-  Index shards = 1;          ///< blocks of batch columns the steps ran in (set by forward)
-  std::vector<Shard> shard;  ///< one per block, kept between calls
+  Index blocks = 1;          ///< blocks of batch columns the steps ran in (set by forward)
+  std::vector<Block> block;  ///< one per block, kept between calls
 };
 
 template <class Scalar>
@@ -115,10 +115,10 @@ class Gru {
     cache.hn.resize(H, T * B);
     hs.resize(H, T * B);
     // The batch's sequences are independent: their steps run in blocks of columns.
-    start_shards(cache, B, pool ? pool->threads() : 1);
-    parallel_for(pool, cache.shards, [&](Index s) {
-      const auto [b0, nb] = shard_columns(cache, s);
-      Matrix<Scalar>& gh = cache.shard[std::size_t(s)].gh;
+    start_blocks(cache, B, pool ? pool->threads() : 1);
+    parallel_for(pool, cache.blocks, [&](Index s) {
+      const auto [b0, nb] = block_columns(cache, s);
+      Matrix<Scalar>& gh = cache.block[std::size_t(s)].gh;
       gh.resize(3 * H, nb);
       for (Index t = 0; t < T; ++t) {
         const Index c = t * B + b0;
@@ -172,10 +172,10 @@ class Gru {
     if (dh0) dh0->resize(H, B);
     const auto Whh = weight_hh();
     // Back through the steps, in the forward pass's blocks of columns.
-    parallel_for(pool, cache.shards, [&](Index s) {
-      const auto [b0, nb] = shard_columns(cache, s);
-      Matrix<Scalar>& dh = cache.shard[std::size_t(s)].dh;
-      Matrix<Scalar>& dcarry = cache.shard[std::size_t(s)].dcarry;
+    parallel_for(pool, cache.blocks, [&](Index s) {
+      const auto [b0, nb] = block_columns(cache, s);
+      Matrix<Scalar>& dh = cache.block[std::size_t(s)].dh;
+      Matrix<Scalar>& dcarry = cache.block[std::size_t(s)].dcarry;
       dh.resize(H, nb);
       dcarry.setZero(H, nb);
       for (Index t = T; t-- > 0;) {
@@ -244,14 +244,14 @@ class Gru {
  private:
   [[nodiscard]] const ParameterArena<Scalar>& carena() const { return *arena_; }
 
-  static void start_shards(GruCache<Scalar>& cache, Index B, unsigned threads) {
-    cache.shards = blocks_for(B, threads);
-    if (Index(cache.shard.size()) < cache.shards) cache.shard.resize(std::size_t(cache.shards));
+  static void start_blocks(GruCache<Scalar>& cache, Index B, unsigned threads) {
+    cache.blocks = blocks_for(B, threads);
+    if (Index(cache.block.size()) < cache.blocks) cache.block.resize(std::size_t(cache.blocks));
   }
   /// First column and width of block s of the batch.
-  [[nodiscard]] static std::pair<Index, Index> shard_columns(const GruCache<Scalar>& cache,
+  [[nodiscard]] static std::pair<Index, Index> block_columns(const GruCache<Scalar>& cache,
                                                              Index s) {
-    const Index B = cache.batch, S = cache.shards;
+    const Index B = cache.batch, S = cache.blocks;
     const Index b0 = s * B / S, b1 = (s + 1) * B / S;
     return {b0, b1 - b0};
   }

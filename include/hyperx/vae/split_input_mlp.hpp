@@ -120,6 +120,8 @@ class SplitInputMlp {
     grid_.target.emplace(target);
     grid_.pairs = &pairs;
     grid_.scale = scale;
+    grid_.g_begin = rest_ ? rest_->parameters_begin() : 0;
+    grid_.g_size = rest_ ? rest_->parameters_end() - grid_.g_begin : 0;
   }
   [[nodiscard]] Index grid_shards() const {
     detail::require(grid_.pairs != nullptr, "SplitInputMlp: no grid begun (call begin_grid)");
@@ -132,13 +134,11 @@ class SplitInputMlp {
   void run_grid_shard(Index s, unsigned worker) {
     const DecodePairs<Scalar>& pairs = *grid_.pairs;
     const MatrixRef<Scalar>& target = *grid_.target;
-    const Index g_begin = rest_ ? rest_->parameters_begin() : 0;
-    const Index g_size = rest_ ? rest_->parameters_end() - g_begin : 0;
     Shard& out = shards_[std::size_t(s)];
     Scratch& w = scratch_[worker];
     out.loss = 0;  // accumulated in double: up to ~1e5 terms
-    out.grads.setZero(g_size);
-    const nn::GradientTarget<Scalar> grads{out.grads.data(), g_begin};
+    out.grads.setZero(grid_.g_size);
+    const nn::GradientTarget<Scalar> grads{out.grads.data(), grid_.g_begin};
     const auto [begin, end] = pairs.shard(s);
     // Chunks of equal width (the last one padded with columns of zero gradient), so that the
     // matrices keep their size from chunk to chunk and shard to shard.
@@ -173,8 +173,7 @@ class SplitInputMlp {
   /// The loss of the grid; its gradients added (see weighted_mse).
   Scalar end_grid(Matrix<Scalar>* dZ, Matrix<Scalar>* dE) {
     const Index S = grid_shards();
-    const Index g_begin = rest_ ? rest_->parameters_begin() : 0;
-    const Index g_size = rest_ ? rest_->parameters_end() - g_begin : 0;
+    const Index g_begin = grid_.g_begin, g_size = grid_.g_size;
     // The shards' results, added in shard order.
     double loss = 0;
     const nn::GradientTarget<Scalar> arena = first_->arena_gradient_target();
@@ -329,6 +328,8 @@ class SplitInputMlp {
     std::optional<MatrixRef<Scalar>> Z, E, target;
     const DecodePairs<Scalar>* pairs = nullptr;
     Scalar scale = 1;
+    /// Where the later layers' parameters lie in the arena (their gradients go per shard).
+    Index g_begin = 0, g_size = 0;
   };
   /// What one shard adds to the result.
   struct Shard {
