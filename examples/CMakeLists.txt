@@ -115,9 +115,11 @@ if(HYPERX_BUILD_TESTS)
   elseif(NOT HYPERX_HAVE_SANITIZERS)
     message(STATUS "no ASan/UBSan in this compiler: hyperx_fuzz_loaders runs without them")
   endif()
+  # A fixed number of cases per loader (10-20 s each here), no time limit: every machine
+  # runs the same cases, so a result does not depend on the machine's speed.
   add_test(NAME fuzz_loaders
     COMMAND hyperx_fuzz_loaders ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus
-      ${CMAKE_CURRENT_BINARY_DIR}/fuzz_work 15)
-  set_tests_properties(fuzz_loaders PROPERTIES LABELS "fuzz" TIMEOUT 300
+      ${CMAKE_CURRENT_BINARY_DIR}/fuzz_work 0 1 80000,30000,20000,4000)
+  set_tests_properties(fuzz_loaders PROPERTIES LABELS "fuzz" TIMEOUT 600
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
 endif()

@@ -5,7 +5,12 @@
 // bytes and numbers, insertions, deletions, duplicated and truncated ranges) of a seed corpus,
 // so a failing case reproduces from the seed and its number.
 //
-//   hyperx_fuzz_loaders <corpus dir> <work dir> [seconds per loader = 20] [seed = 1]
+//   hyperx_fuzz_loaders <corpus dir> <work dir> [seconds per loader = 20] [seed = 1] [cases]
+//
+// Each loader runs until its time is up (0: no limit) or it has run its number of cases
+// (`cases`: one number for every loader, or four separated by commas, in the order --set,
+// --config, config.json, checkpoint; default: no limit). A bound on the cases alone makes a
+// run the same sequence of cases on every machine, however fast (what CTest runs).
 //
 // Every input must load or throw hyperx::Error. Anything else fails: another exception, a
 // crash or a sanitizer report (the target is built with ASan and UBSan where the compiler has
@@ -163,14 +168,20 @@ struct Tally {
   long cases = 0, accepted = 0, rejected = 0;
 };
 
-/// Runs `load` on mutations of `seeds` for `seconds`: each must return (accepted) or throw
-/// hyperx::Error (rejected); anything else ends the program with the case that caused it.
-Tally fuzz(const char* name, const std::vector<std::string>& seeds, double seconds, Rng& rng,
-           bool text, const std::function<void(const std::string&)>& load) {
+/// Runs `load` on mutations of `seeds` until `seconds` have passed (0: no limit) or it has run
+/// `max_cases` cases (0: no limit). Each case must return (accepted) or throw hyperx::Error
+/// (rejected); anything else ends the program with the case that caused it.
+Tally fuzz(const char* name, const std::vector<std::string>& seeds, double seconds, long max_cases,
+           Rng& rng, bool text, const std::function<void(const std::string&)>& load) {
   Tally t;
   const auto start = std::chrono::steady_clock::now();
-  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() <
-         seconds) {
+  const auto more = [&] {
+    if (max_cases > 0 && t.cases >= max_cases) return false;
+    return seconds <= 0 ||
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() <
+               seconds;
+  };
+  while (more()) {
     const std::string input = t.cases < long(seeds.size())
                                   ? seeds[std::size_t(t.cases)]  // the seeds themselves first
                                   : mutate(seeds[std::size_t(rng.below(seeds.size()))], rng, text);
@@ -228,21 +239,45 @@ void check_accepted(const train::AgentConfig& c) {
   c.validate();
 }
 
+/// The `cases` argument: one count for every loader, or one per loader separated by commas.
+std::vector<long> case_limits(const char* arg, std::size_t loaders) {
+  std::vector<long> out;
+  std::stringstream in(arg);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    char* end = nullptr;
+    const long n = std::strtol(item.c_str(), &end, 10);
+    if (item.empty() || *end != '\0' || n < 0) {
+      std::fprintf(stderr, "fuzz: cases: '%s' is not a count (expected a number >= 0)\n",
+                   item.c_str());
+      std::exit(2);
+    }
+    out.push_back(n);
+  }
+  if (out.size() == 1) out.resize(loaders, out.front());
+  if (out.size() != loaders) {
+    std::fprintf(stderr, "fuzz: cases: %zu counts given, expected 1 or %zu\n", out.size(), loaders);
+    std::exit(2);
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s <corpus dir> <work dir> [seconds per loader] [seed]\n",
+    std::fprintf(stderr, "usage: %s <corpus dir> <work dir> [seconds per loader] [seed] [cases]\n",
                  argv[0]);
     return 2;
   }
   const fs::path corpus_dir = argv[1], work = argv[2];
   const double seconds = argc > 3 ? std::atof(argv[3]) : 20;
   Rng rng(argc > 4 ? std::strtoull(argv[4], nullptr, 10) : 1);
+  const std::vector<long> cases = case_limits(argc > 5 ? argv[5] : "0", 4);
   std::signal(SIGALRM, on_alarm);
   fs::create_directories(work);
 
-  fuzz("--set", corpus(corpus_dir / "set"), seconds, rng, true, [](const std::string& s) {
+  fuzz("--set", corpus(corpus_dir / "set"), seconds, cases[0], rng, true, [](const std::string& s) {
     train::AgentConfig c = presets::treasure_mountain();
     std::stringstream lines(s);
     std::string line;
@@ -252,20 +287,22 @@ int main(int argc, char** argv) {
   });
 
   const fs::path json = work / "config_in.json";
-  fuzz("--config", corpus(corpus_dir / "config"), seconds, rng, true, [&](const std::string& s) {
-    write_file(json, s);
-    train::AgentConfig c = presets::treasure_mountain();
-    cli::apply_json_config(c, json);
-    check_accepted(c);
-  });
+  fuzz("--config", corpus(corpus_dir / "config"), seconds, cases[1], rng, true,
+       [&](const std::string& s) {
+         write_file(json, s);
+         train::AgentConfig c = presets::treasure_mountain();
+         cli::apply_json_config(c, json);
+         check_accepted(c);
+       });
 
   const fs::path run = work / "run";
   fs::create_directories(run);
-  fuzz("config.json", corpus(corpus_dir / "run"), seconds, rng, true, [&](const std::string& s) {
-    write_file(run / "config.json", s);
-    const cli::RunInfo r = cli::read_run(run);
-    check_accepted(r.config);
-  });
+  fuzz("config.json", corpus(corpus_dir / "run"), seconds, cases[2], rng, true,
+       [&](const std::string& s) {
+         write_file(run / "config.json", s);
+         const cli::RunInfo r = cli::read_run(run);
+         check_accepted(r.config);
+       });
 
   // The checkpoint seeds: a small agent after 0, 2 and 5 iterations (written by this build, so
   // that the seeds always match the agent's layout).
@@ -281,7 +318,7 @@ int main(int argc, char** argv) {
     }
   }
   bool seal = false;
-  fuzz("checkpoint", seeds, seconds, rng, false, [&](const std::string& s) {
+  fuzz("checkpoint", seeds, seconds, cases[3], rng, false, [&](const std::string& s) {
     seal = !seal;
     write_file(train::checkpoint_file(ckpt), seal ? reseal(s) : s);
     A b(small(), 7);
