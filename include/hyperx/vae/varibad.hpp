@@ -162,34 +162,30 @@ class VariBad {
     // loop (begin_grid ... end_grid), so that the threads share the 2 x 15 shards evenly.
     const bool one_loop = backward && mode == GridMode::Factorised && plan.decodes.size() > 0;
     const unsigned threads = pool_ ? pool_->threads() : 1;
+    // One decoder's part: its transitions embedded, then its grid decoded, or with `one_loop`
+    // begun (the shards of both decoders then run in the loop below, and `finish` ends each).
+    const auto start = [&](auto& decoder, TransitionEmbedding<Scalar>& emb,
+                           const Matrix<Scalar>& target, double coeff, double& loss) {
+      decoder.embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
+      emb.de.setZero(emb.e.rows(), emb.e.cols());
+      if (one_loop) {
+        decoder.mlp().begin_grid(w.z, emb.e, target, plan.decodes, Scalar(coeff), threads);
+      } else {
+        loss = decode(decoder.mlp(), w.z, emb.e, target, plan.decodes, dz_ptr,
+                      backward ? &emb.de : nullptr, Scalar(coeff), mode);
+        if (backward) decoder.backward_embedding(emb, emb.de);
+      }
+    };
+    const auto finish = [&](auto& decoder, TransitionEmbedding<Scalar>& emb, double& loss) {
+      loss = decoder.mlp().end_grid(dz_ptr, &emb.de);
+      decoder.backward_embedding(emb, emb.de);
+    };
     if (reward_) {
       max_rew_ = std::max(max_rew_, double(batch.rewards.cwiseAbs().maxCoeff()));
       reward_targets(batch.rewards, w.target);
-      TransitionEmbedding<Scalar>& emb = w.reward;
-      reward_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
-      emb.de.setZero(emb.e.rows(), emb.e.cols());
-      if (one_loop) {
-        reward_->mlp().begin_grid(w.z, emb.e, w.target, plan.decodes, Scalar(c.rew_loss_coeff),
-                                  threads);
-      } else {
-        out.reward = decode(reward_->mlp(), w.z, emb.e, w.target, plan.decodes, dz_ptr,
-                            backward ? &emb.de : nullptr, Scalar(c.rew_loss_coeff), mode);
-        if (backward) reward_->backward_embedding(emb, emb.de);
-      }
+      start(*reward_, w.reward, w.target, c.rew_loss_coeff, out.reward);
     }
-    if (state_) {
-      TransitionEmbedding<Scalar>& emb = w.state;
-      state_->embed(batch.prev_obs, batch.actions, batch.next_obs, emb);
-      emb.de.setZero(emb.e.rows(), emb.e.cols());
-      if (one_loop) {
-        state_->mlp().begin_grid(w.z, emb.e, batch.next_obs, plan.decodes,
-                                 Scalar(c.state_loss_coeff), threads);
-      } else {
-        out.state = decode(state_->mlp(), w.z, emb.e, batch.next_obs, plan.decodes, dz_ptr,
-                           backward ? &emb.de : nullptr, Scalar(c.state_loss_coeff), mode);
-        if (backward) state_->backward_embedding(emb, emb.de);
-      }
-    }
+    if (state_) start(*state_, w.state, batch.next_obs, c.state_loss_coeff, out.state);
     if (one_loop) {
       SplitInputMlp<Scalar>* rew = reward_ ? &reward_->mlp() : nullptr;
       SplitInputMlp<Scalar>* st = state_ ? &state_->mlp() : nullptr;
@@ -200,14 +196,8 @@ class VariBad {
         else
           st->run_grid_shard(i - nr, worker);
       });
-      if (rew) {
-        out.reward = rew->end_grid(dz_ptr, &w.reward.de);
-        reward_->backward_embedding(w.reward, w.reward.de);
-      }
-      if (st) {
-        out.state = st->end_grid(dz_ptr, &w.state.de);
-        state_->backward_embedding(w.state, w.state.de);
-      }
+      if (reward_) finish(*reward_, w.reward, out.reward);
+      if (state_) finish(*state_, w.state, out.state);
     }
     if (task_) {
       if (backward) {
