@@ -157,7 +157,7 @@ TEST(VaeGrid, ShardsOnAnyNumberOfThreadsGiveBitIdenticalResults) {
     model.set_thread_pool(pool);
     model.parameters().zero_grad();
     const ElboLosses l = model.elbo(batch, eps, plan, true);
-    // The error bonus of every transition (1,000 scored in 7 shards), same posterior sample.
+    // The error bonus of 1,000 transitions, the same posterior sample on every pool.
     Rng brng(9);
     const auto cols = [&](Index rows) {
       Matrix<float> m(rows, 1000);
