@@ -29,10 +29,12 @@ hyperx_add_test(hyperx_core_tests
   core/test_hardening.cpp
   optim/test_optim.cpp)
 
-# nn/: finite-difference gradient checks in double for every module and one composite.
+# nn/: finite-difference gradient checks in double for every module and one composite; the
+# matrix products.
 hyperx_add_test(hyperx_nn_tests
   nn/test_gradients.cpp
-  nn/test_modules.cpp)
+  nn/test_modules.cpp
+  nn/test_products.cpp)
 
 # env/: the paper's environments, the BAMDP wrapper, the vector runner (and that it allocates
 # nothing in the steady state, with the policy's act).

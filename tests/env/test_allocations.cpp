@@ -86,37 +86,10 @@ TEST(Allocations, PolicyActsWithoutAllocating) {
   }
 }
 
-// nn::gemm and nn::gemm_add give exactly Eigen's products (the same kernel and blocking), for
-// small, matrix-vector and large shapes, transposed operands and block destinations; once a
-// thread's buffers have grown, a large product allocates nothing (Eigen's own allocates its
-// packed panels on every call above 128 KB).
-TEST(Allocations, ProductsKeepTheirPackingBuffers) {
-  struct Shape {
-    Index m, k, n;
-  };
-  for (const Shape& s : {Shape{3, 4, 5}, Shape{64, 32, 1}, Shape{1, 40, 70}, Shape{384, 128, 16},
-                         Shape{128, 300, 2400}, Shape{7, 2400, 130}}) {
-    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
-    const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
-    const Matrix<float> at = a.transpose(), bt = b.transpose();
-    const Matrix<float> c0 = Matrix<float>::Random(s.m, s.n);
-    Matrix<float> want, got;
-    want.noalias() = a * b;
-    nn::gemm(got, a, b);
-    EXPECT_EQ(got, want);
-    want.noalias() = at.transpose() * bt.transpose();
-    nn::gemm(got, at.transpose(), bt.transpose());
-    EXPECT_EQ(got, want);
-    want = c0;
-    want.noalias() += a * bt.transpose();
-    got = c0;
-    nn::gemm_add(got, a, bt.transpose());
-    EXPECT_EQ(got, want);
-    Matrix<float> wide_want = Matrix<float>::Zero(s.m, s.n + 3), wide_got = wide_want;
-    wide_want.rightCols(s.n).noalias() += at.transpose() * b;
-    nn::gemm_add(wide_got.rightCols(s.n), at.transpose(), b);
-    EXPECT_EQ(wide_got, wide_want);
-  }
+// Once a thread's buffers have grown (Eigen's packed panels, or the register kernel's
+// transposed left operands), a large product allocates nothing: Eigen's own allocates its
+// packed panels on every call above 128 KB. (What the products compute: tests/nn.)
+TEST(Allocations, ProductsKeepTheirBuffers) {
   if (!AllocationCounter::supported()) GTEST_SKIP() << "allocations are counted on glibc only";
   const Matrix<float> w = Matrix<float>::Random(384, 128), x = Matrix<float>::Random(128, 2400);
   Matrix<float> y, dx;

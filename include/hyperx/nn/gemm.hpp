@@ -1,13 +1,19 @@
-// Matrix products that keep their packing buffers.
+// Matrix products without allocation, and with the same bits for a column whatever the batch.
 //
-// Eigen's blocked matrix product packs panels of both operands into buffers it allocates on
-// every call once they exceed EIGEN_STACK_ALLOCATION_LIMIT (128 KB): the GRU's 3H x H
-// recurrence and the layers' forward and backward products at a rollout's batch size all do.
-// gemm() and gemm_add() run the same Eigen kernel with the same blocking sizes (so the results
-// are bit-identical to `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), with the
-// panels packed into buffers each thread keeps and grows to the largest product it has seen:
-// after warm-up a product allocates nothing. Small products and matrix-vector products take
-// Eigen's own paths, which pack nothing.
+// On a CPU with AVX-512, single-precision products with a column-major destination run the
+// register-tiled kernel of register_kernel.hpp: no packing, every entry of the result the
+// chain sum_p A(i, p) B(p, j) in the order of p, so a column's bits never depend on how many
+// columns the product has. A transposed left operand (W^T in a layer's backward pass) is first
+// copied, transposed, into a buffer each thread keeps.
+//
+// Elsewhere (double, other CPUs, a row-major destination) Eigen's blocked product runs, with
+// the same blocking sizes as Eigen's own (so the results are bit-identical to
+// `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), but with the panels packed
+// into buffers each thread keeps and grows to the largest product it has seen: Eigen's own
+// allocates them on every call once they exceed EIGEN_STACK_ALLOCATION_LIMIT (128 KB). Small
+// products and matrix-vector products take Eigen's own paths, which pack nothing.
+//
+// After warm-up a product allocates nothing on either path.
 #pragma once
 
 #include <type_traits>
@@ -15,6 +21,7 @@
 #include <Eigen/Core>
 
 #include "hyperx/core/types.hpp"
+#include "hyperx/nn/register_kernel.hpp"
 
 namespace hyperx::nn {
 
@@ -26,13 +33,15 @@ class PackingBuffers {
  public:
   Scalar* lhs(Index n) { return grow(lhs_, n); }
   Scalar* rhs(Index n) { return grow(rhs_, n); }
+  /// For the register kernel's transposed left operands.
+  Scalar* transposed(Index n) { return grow(transposed_, n); }
 
  private:
   static Scalar* grow(Vector<Scalar>& v, Index n) {
     if (v.size() < n) v.resize(n);
     return v.data();
   }
-  Vector<Scalar> lhs_, rhs_;
+  Vector<Scalar> lhs_, rhs_, transposed_;
 };
 
 template <class Scalar>
@@ -92,6 +101,52 @@ void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
   Functor(lhs, rhs, dst, alpha, blocking)(0, a_lhs.rows(), 0, a_rhs.cols());
 }
 
+/// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, and
+/// both operands are stored (not expressions) with unit inner stride and no scalar factor.
+/// Returns false, having done nothing, otherwise. The choice depends on the operands' types
+/// and storage only, never on their sizes, so that a column's bits do not depend on the batch.
+template <class Dst, class Lhs, class Rhs>
+bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumulate) {
+  using namespace Eigen;
+  using D = std::remove_cvref_t<Dst>;
+  using LhsTraits = internal::blas_traits<Lhs>;
+  using RhsTraits = internal::blas_traits<Rhs>;
+  using L = typename internal::remove_all<typename LhsTraits::DirectLinearAccessType>::type;
+  using R = typename internal::remove_all<typename RhsTraits::DirectLinearAccessType>::type;
+  constexpr bool eligible =
+      std::is_same_v<typename D::Scalar, float> && std::is_same_v<typename L::Scalar, float> &&
+      std::is_same_v<typename R::Scalar, float> && !(D::Flags & RowMajorBit) &&
+      bool(internal::traits<D>::Flags & DirectAccessBit) &&
+      bool(internal::traits<L>::Flags & DirectAccessBit) &&
+      bool(internal::traits<R>::Flags & DirectAccessBit) && !LhsTraits::NeedToConjugate &&
+      !RhsTraits::NeedToConjugate;
+  if constexpr (!eligible || !HYPERX_REGISTER_KERNEL) {
+    return false;
+  } else {
+    if (!register_kernel::available()) return false;
+    const auto& lhs = LhsTraits::extract(a_lhs);
+    const auto& rhs = RhsTraits::extract(a_rhs);
+    if (LhsTraits::extractScalarFactor(a_lhs) != 1.0f ||
+        RhsTraits::extractScalarFactor(a_rhs) != 1.0f || lhs.innerStride() != 1 ||
+        rhs.innerStride() != 1 || dst.innerStride() != 1)
+      return false;
+    const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
+    const float* a = lhs.data();
+    Index lda = lhs.outerStride();
+    if constexpr (bool(L::Flags & RowMajorBit)) {  // W^T: its columns are W's rows, strided
+      float* t = thread_buffers<float>().transposed(m * k);
+      Map<Matrix<float>>(t, m, k) = lhs;
+      a = t;
+      lda = m;
+    }
+    const register_kernel::View b = bool(R::Flags & RowMajorBit)
+                                        ? register_kernel::View{rhs.data(), rhs.outerStride(), 1}
+                                        : register_kernel::View{rhs.data(), 1, rhs.outerStride()};
+    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate);
+    return true;
+  }
+}
+
 /// Whether Eigen evaluates this product without its blocked kernel: small products
 /// (coefficient-based below EIGEN_GEMM_TO_COEFFBASED_THRESHOLD), matrix-vector products, empty
 /// ones. Then Eigen's own product packs nothing and is used as it is.
@@ -111,6 +166,8 @@ void gemm(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
   using D = std::remove_cvref_t<Dst>;
   if constexpr (requires { dst.resize(lhs.rows(), rhs.cols()); })
     dst.resize(lhs.rows(), rhs.cols());
+  if (dst.size() == 0) return;
+  if (gemm_detail::register_product(dst, lhs, rhs, false)) return;
   if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
     dst.noalias() = lhs * rhs;  // a row-major destination (a row vector here): Eigen's own path
   } else {
@@ -130,6 +187,8 @@ void gemm_add(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
   if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
     dst.noalias() += lhs * rhs;
   } else {
+    if (dst.size() == 0) return;
+    if (gemm_detail::register_product(dst, lhs, rhs, true)) return;
     if (gemm_detail::eigen_packs_nothing(dst, lhs, rhs)) {
       dst.noalias() += lhs * rhs;
       return;

@@ -35,6 +35,7 @@ struct GruCache {
   Matrix<Scalar> hn;        ///< H x TB, W_hn h_{t-1} + b_hn, the term the reset gate scales
   Matrix<Scalar> dgi;       ///< 3H x TB scratch: gradient of the input-side pre-activations
   Matrix<Scalar> dgh;       ///< 3H x TB scratch: gradient of the hidden-side pre-activations
+  Matrix<Scalar> whh_t;     ///< H x 3H scratch: W_hh^T, stored once for every step's product
   /// What one block of batch columns needs while its steps run (scratch, never a result).
   struct Block {
     Matrix<Scalar> gh;          ///< 3H x Bs: one step's hidden-side projection
@@ -170,7 +171,9 @@ class Gru {
     cache.dgi.resize(3 * H, T * B);
     cache.dgh.resize(3 * H, T * B);
     if (dh0) dh0->resize(H, B);
-    const auto Whh = weight_hh();
+    // W_hh^T column-major, once: each step's product reads it as it lies.
+    cache.whh_t = weight_hh().transpose();
+    const Matrix<Scalar>& Whh_t = cache.whh_t;
     // Back through the steps, in the forward pass's blocks of columns.
     parallel_for(pool, cache.blocks, [&](Index s) {
       const auto [b0, nb] = block_columns(cache, s);
@@ -196,7 +199,7 @@ class Gru {
         cache.dgh.block(2 * H, c, H, nb).array() = dan * r;
         // dL/dh_{t-1} = dh * z + W_hh^T dgh, then through the reset mask.
         dcarry.array() = dh.array() * z;
-        gemm_add(dcarry, Whh.transpose(), cache.dgh.middleCols(c, nb));
+        gemm_add(dcarry, Whh_t, cache.dgh.middleCols(c, nb));
         if (masks.size() > 0) dcarry = dcarry * masks.segment(c, nb).asDiagonal();
         if (t == 0 && dh0) dh0->middleCols(b0, nb) = dcarry;
         if (truncate > 0 && t % truncate == 0) dcarry.setZero();

@@ -1,0 +1,126 @@
+// nn::gemm and nn::gemm_add: on a CPU with AVX-512, the register kernel gives every entry of a
+// float product the chain of fused multiply-adds in the order of the depth, for every operand
+// form, remainder of rows and columns and block destination; a column's bits never depend on
+// the batch. Elsewhere, and for double, the result is Eigen's product bit for bit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <hyperx/nn/gemm.hpp>
+
+namespace hyperx {
+namespace {
+
+struct Shape {
+  Index m, k, n;
+};
+
+// Shapes that meet every remainder of the kernel's tiles: rows by 32, 16 and masked; columns
+// by 12, 8, 4 and 1; an empty depth.
+const Shape shapes[] = {{1, 1, 1},    {5, 7, 3},      {16, 64, 12}, {17, 3, 13},
+                        {31, 64, 25}, {32, 64, 100},  {33, 2, 8},   {64, 32, 37},
+                        {100, 9, 4},  {384, 128, 16}, {48, 0, 5},   {7, 200, 1}};
+
+// The reference: C(i, j) = fma(A(i, p), B(p, j), ...) for p = 0..k-1 from zero, then C + that
+// for an accumulating product.
+Matrix<float> chain(const Matrix<float>& a, const Matrix<float>& b, const Matrix<float>* c) {
+  Matrix<float> out(a.rows(), b.cols());
+  for (Index j = 0; j < b.cols(); ++j)
+    for (Index i = 0; i < a.rows(); ++i) {
+      float s = 0;
+      for (Index p = 0; p < a.cols(); ++p) s = std::fma(a(i, p), b(p, j), s);
+      out(i, j) = c ? (*c)(i, j) + s : s;
+    }
+  return out;
+}
+
+TEST(Products, EveryEntryIsTheChainOfFusedMultiplyAdds) {
+  if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
+  for (const Shape& s : shapes) {
+    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
+    const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
+    const Matrix<float> at = a.transpose(), bt = b.transpose();
+    const Matrix<float> c0 = Matrix<float>::Random(s.m, s.n);
+    const Matrix<float> want = chain(a, b, nullptr), want_add = chain(a, b, &c0);
+    Matrix<float> got;
+    nn::gemm(got, a, b);
+    EXPECT_EQ(got, want);
+    nn::gemm(got, at.transpose(), b);
+    EXPECT_EQ(got, want);
+    nn::gemm(got, a, bt.transpose());
+    EXPECT_EQ(got, want);
+    nn::gemm(got, at.transpose(), bt.transpose());
+    EXPECT_EQ(got, want);
+    got = c0;
+    nn::gemm_add(got, a, bt.transpose());
+    EXPECT_EQ(got, want_add);
+    // Into a block of a wider matrix (a leading dimension other than the rows).
+    Matrix<float> wide = Matrix<float>::Zero(s.m + 5, s.n + 3);
+    wide.block(2, 3, s.m, s.n) = c0;
+    nn::gemm_add(wide.block(2, 3, s.m, s.n), at.transpose(), b);
+    EXPECT_EQ(Matrix<float>(wide.block(2, 3, s.m, s.n)), want_add);
+    EXPECT_EQ(wide.topRows(2).norm() + wide.bottomRows(3).norm() + wide.leftCols(3).norm(), 0);
+  }
+}
+
+// What the network code relies on: a column of the product has the same bits whether the
+// product has that column alone, a block of columns or all of them (a rollout's 16 against an
+// evaluation's one; a shard of sequences against the batch).
+TEST(Products, AColumnHasTheSameBitsInAnyBatch) {
+  if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
+  const Matrix<float> w = Matrix<float>::Random(384, 128), x = Matrix<float>::Random(128, 2400);
+  Matrix<float> all, part;
+  nn::gemm(all, w, x);
+  for (const auto& [begin, width] : {std::pair<Index, Index>{0, 1}, {7, 1}, {16, 16}, {5, 300}}) {
+    nn::gemm(part, w, x.middleCols(begin, width));
+    EXPECT_EQ(part, all.middleCols(begin, width));
+  }
+  // A block of rows: the first 128 rows of W give the first 128 rows of W x.
+  nn::gemm(part, w.topRows(128), x);
+  EXPECT_EQ(part, all.topRows(128));
+}
+
+// double (and a CPU without the kernel): Eigen's blocked product with kept buffers, bit for bit.
+template <class Scalar>
+void same_as_eigen() {
+  for (const Shape& s : shapes) {
+    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
+    const Matrix<Scalar> a = Matrix<Scalar>::Random(s.m, s.k), b = Matrix<Scalar>::Random(s.k, s.n);
+    const Matrix<Scalar> at = a.transpose(), bt = b.transpose();
+    const Matrix<Scalar> c0 = Matrix<Scalar>::Random(s.m, s.n);
+    Matrix<Scalar> want, got;
+    want.noalias() = a * b;
+    nn::gemm(got, a, b);
+    EXPECT_EQ(got, want);
+    want.noalias() = at.transpose() * bt.transpose();
+    nn::gemm(got, at.transpose(), bt.transpose());
+    EXPECT_EQ(got, want);
+    want = c0;
+    want.noalias() += a * bt.transpose();
+    got = c0;
+    nn::gemm_add(got, a, bt.transpose());
+    EXPECT_EQ(got, want);
+  }
+}
+
+TEST(Products, DoubleProductsAreEigensBitForBit) { same_as_eigen<double>(); }
+
+TEST(Products, FloatProductsWithoutTheKernelAreEigens) {
+  if (nn::register_kernel::available()) GTEST_SKIP() << "this CPU runs the register kernel";
+  same_as_eigen<float>();
+}
+
+// The kernel's results agree with a double-precision product to float rounding.
+TEST(Products, FloatProductsAgreeWithDouble) {
+  for (const Shape& s : shapes) {
+    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
+    const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
+    Matrix<float> got;
+    nn::gemm(got, a, b);
+    const Matrix<double> want = a.cast<double>() * b.cast<double>();
+    EXPECT_LE((got.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-6 * double(s.k + 1));
+  }
+}
+
+}  // namespace
+}  // namespace hyperx
