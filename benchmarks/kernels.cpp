@@ -15,6 +15,7 @@
 #include "hyperx/core/rng.hpp"
 #include "hyperx/core/types.hpp"
 #include "hyperx/nn/activation.hpp"
+#include "hyperx/nn/gemm.hpp"
 #include "hyperx/nn/gru.hpp"
 #include "hyperx/nn/mlp.hpp"
 #include "hyperx/nn/parameter_arena.hpp"
@@ -54,6 +55,27 @@ void bm_gemm(benchmark::State& state, Index m, Index k, Index n) {
   for (auto _ : state) {
     c.noalias() = a * b;
     benchmark::DoNotOptimize(c.data());
+    benchmark::ClobberMemory();
+  }
+  report(state, double(n), gemm_flops(m, k, n));
+}
+
+// The same through nn::gemm (the register kernel on a CPU with AVX-512, else Eigen's product
+// with kept buffers), in the three forms of a layer: Y = W X, dW = dY X^T (transposed right
+// operand, the depth is the batch) and dX = W^T dY (transposed left operand).
+enum class Form { forward, weight_grad, input_grad };
+
+void bm_nn_gemm(benchmark::State& state, Form form, Index m, Index k, Index n) {
+  const Mat w = Mat::Random(m, k), x = Mat::Random(k, n), dy = Mat::Random(m, n);
+  Mat out;
+  for (auto _ : state) {
+    if (form == Form::forward)
+      hyperx::nn::gemm(out, w, x);
+    else if (form == Form::weight_grad)
+      hyperx::nn::gemm(out, dy, x.transpose());
+    else
+      hyperx::nn::gemm(out, w.transpose(), dy);
+    benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
   }
   report(state, double(n), gemm_flops(m, k, n));
@@ -172,15 +194,36 @@ void register_all() {
     Index m, k, n;
   };
   // The reward decoder's two layers over the full ELBO grid (15 trajectories x 101 latents x
-  // 100 targets), the GRU input projection of a VAE batch and one recurrent step.
+  // 100 targets) and over one trajectory's shard of it, the GRU input projection of a VAE batch
+  // and one recurrent step.
   const Shape shapes[] = {{"decoder_grid", 64, 105, 151500},
                           {"decoder_grid", 32, 64, 151500},
+                          {"grid_shard", 32, 64, 10100},
                           {"gru_input_proj", 3 * kGruHidden, kGruInput, kSteps * kVaeBatch},
                           {"gru_recurrent_step", 3 * kGruHidden, kGruHidden, kEnvs}};
   for (const Shape& s : shapes) {
     const std::string name = std::string("BM_Gemm/") + s.what + "_" + std::to_string(s.m) + "x" +
                              std::to_string(s.k) + "x" + std::to_string(s.n);
     benchmark::RegisterBenchmark(name.c_str(), bm_gemm, s.m, s.k, s.n)
+        ->UseRealTime()
+        ->Unit(benchmark::kMicrosecond);
+  }
+  // nn::gemm at the same shapes, and the backward products of the decoder grid's second layer
+  // [64 -> 32] over one trajectory's shard (101 latents x 100 targets = 10,100 pairs).
+  benchmark::AddCustomContext("nn_gemm", hyperx::nn::register_kernel::available()
+                                             ? "register kernel (AVX-512)"
+                                             : "Eigen's blocked product, kept buffers");
+  for (const Shape& s : shapes) {
+    const std::string name = std::string("BM_NnGemm/") + s.what + "_" + std::to_string(s.m) + "x" +
+                             std::to_string(s.k) + "x" + std::to_string(s.n);
+    benchmark::RegisterBenchmark(name.c_str(), bm_nn_gemm, Form::forward, s.m, s.k, s.n)
+        ->UseRealTime()
+        ->Unit(benchmark::kMicrosecond);
+  }
+  for (const auto& [what, form] :
+       {std::pair{"weight_grad", Form::weight_grad}, std::pair{"input_grad", Form::input_grad}}) {
+    const std::string name = std::string("BM_NnGemm/grid_shard_") + what + "_32x64x10100";
+    benchmark::RegisterBenchmark(name.c_str(), bm_nn_gemm, form, Index(32), Index(64), Index(10100))
         ->UseRealTime()
         ->Unit(benchmark::kMicrosecond);
   }
