@@ -3,6 +3,8 @@
 // per iteration.
 #pragma once
 
+#include <chrono>
+
 #include <benchmark/benchmark.h>
 
 #include "hyperx/agent.hpp"
@@ -15,8 +17,13 @@ void training_loop(benchmark::State& state, hyperx::train::AgentConfig (*preset)
   hyperx::train::AgentConfig config = preset();
   // state.range(0) threads: the environments and the VAE's decoder grid (AgentOptions).
   A agent(config, 73, typename A::env_type{}, {.threads = unsigned(state.range(0))});
-  // Warm-up: precollect, the bonus fit, and a few real updates so buffers are non-trivial.
-  while (agent.frames() < double(config.run.precollect_len) || agent.iteration() < 4)
+  // Warm-up: precollect, the bonus fit, and real updates until the first updates' storage has
+  // grown (40 iterations, or 3 seconds for the slow presets, and at least 4), so that the
+  // allocation counter sees the steady state (the ring buffers still grow by doubling).
+  const auto start = std::chrono::steady_clock::now();
+  while (agent.frames() < double(config.run.precollect_len) || agent.iteration() < 4 ||
+         (agent.iteration() < 40 &&
+          std::chrono::steady_clock::now() - start < std::chrono::seconds(3)))
     (void)agent.iterate();
   hyperx::train::PhaseTimes times;
   double frames = 0, iterations = 0, allocations = 0;

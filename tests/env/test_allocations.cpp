@@ -6,6 +6,7 @@
 #include <hyperx/env.hpp>
 #include <hyperx/nn/gemm.hpp>
 #include <hyperx/rl/actor_critic.hpp>
+#include <hyperx/vae/trajectory_buffer.hpp>
 
 #include "support/alloc_counter.hpp"
 #include "support/vec_env_allocations.hpp"
@@ -102,6 +103,32 @@ TEST(Allocations, ProductsKeepTheirBuffers) {
     nn::gemm_add(y, w, dx);
   }
   EXPECT_EQ(counter.count(), 0u);
+}
+
+// While the ring of trajectories fills, a sample of a fixed number of them allocates nothing:
+// the list of slots it shuffles is reserved for the ring's capacity once (resized to the
+// growing number of stored trajectories it used to reallocate on every call).
+TEST(Allocations, SamplingTrajectoriesAllocatesNothingWhileTheRingFills) {
+  if (!AllocationCounter::supported()) GTEST_SKIP() << "allocations are counted on glibc only";
+  vae::TrajectoryBuffer<float> buffer(1000, 2, 2, 1, 1, 1);
+  Matrix<float> s(1, 2), task(1, 2);
+  task << 1, 2;
+  Rng rng(3);
+  vae::TrajectoryBatch<float> batch;
+  for (int step = 0; step < 400; ++step) {
+    s << float(step), float(-step);
+    const RowVector<double> done = RowVector<double>::Constant(2, step % 2 == 1 ? 1.0 : 0.0);
+    buffer.insert(s, s, s, s, done, task);  // may grow the ring: not counted
+    if (buffer.size() < 8) continue;
+    if (buffer.size() == 8) {
+      buffer.sample(8, rng, batch);  // sizes the batch
+      continue;
+    }
+    AllocationCounter counter;
+    buffer.sample(8, rng, batch);
+    ASSERT_EQ(counter.count(), 0u) << "at " << buffer.size() << " stored trajectories";
+  }
+  EXPECT_EQ(buffer.size(), 400);
 }
 
 }  // namespace

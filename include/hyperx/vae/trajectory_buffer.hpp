@@ -96,6 +96,9 @@ class TrajectoryBuffer {
     const Index n = std::min(count, size_);
     // Partial Fisher-Yates over the stored slots: n distinct indices.
     std::vector<Index>& slots = out.slots;
+    // Room for every slot the ring can hold, once: resizing to the growing size_ would
+    // reallocate on every call while the ring fills (a vector grows to exactly what resize asks).
+    slots.reserve(static_cast<std::size_t>(capacity_));
     slots.resize(static_cast<std::size_t>(size_));
     std::iota(slots.begin(), slots.end(), Index(0));
     for (Index k = 0; k < n; ++k)
