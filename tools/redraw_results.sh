@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Redraws the figures and tables of docs/results.md from the run files committed under
+# docs/results/ (each run's config.json and metrics.csv, gzipped or not), without rerunning
+# anything:
+#
+#   tools/redraw_results.sh            # the pictures go where docs/results.md shows them
+#   OUT=/tmp/redrawn tools/redraw_results.sh   # or somewhere else, to compare
+#
+# The learning-curve pictures are written to $OUT/<group>/ (deflated by tools/compress_png.py)
+# and every table is printed, one section per group, in the Markdown docs/results.md quotes.
+# Same files, same pictures: run it and `git status docs/results` shows no change.
+#
+# Environment:
+#   RESULTS  hyperx-results (default ./build/release/examples/hyperx-results; built when missing)
+#   OUT      where the pictures go (default docs/results)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RESULTS=${RESULTS:-./build/release/examples/hyperx-results}
+OUT=${OUT:-docs/results}
+if [ ! -x "$RESULTS" ]; then
+  source tools/ensure-deps.sh
+  cmake --preset release
+  cmake --build --preset release -j "$(nproc)" --target hyperx-results
+fi
+
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# gather GROUP RUN_DIR...: copies the runs' files into $work/GROUP, each metrics.csv unzipped.
+gather() {
+  local group=$1 run
+  shift
+  for run in "$@"; do
+    local dst="$work/$group/$(basename "$run")"
+    mkdir -p "$dst"
+    cp "$run/config.json" "$dst/"
+    if [ -f "$run/metrics.csv.gz" ]; then
+      gunzip -c "$run/metrics.csv.gz" >"$dst/metrics.csv"
+    else
+      cp "$run/metrics.csv" "$dst/"
+    fi
+  done
+}
+
+# draw GROUP OUT_DIR PEAK...: the learning curves of the group into OUT_DIR, its tables printed.
+draw() {
+  local group=$1 out=$2
+  shift 2
+  mkdir -p "$out"
+  echo "## $group -> $out"
+  echo
+  "$RESULTS" --runs "$work/$group" --out "$out" --peak "$@"
+  echo
+  # hyperx-results stores its pixels uncompressed; the committed pictures are deflated.
+  python3 tools/compress_png.py "$out"/*.png >/dev/null
+}
+
+R=docs/results
+# Treasure Mountain at the paper's 8e7 frames (tools/paper_protocol.sh).
+gather paper "$R"/paper/runs/*/
+draw paper "$OUT/paper" climbed_first
+# Treasure Mountain at 1e7 frames: HyperX and VariBAD beside the baselines RL2 and Humplik et al.
+gather baselines "$R"/runs/treasure_mountain_*/
+draw baselines "$OUT/baselines" climbed_first
+# Treasure Mountain, one knob at a time from the authors' configuration (tools/sensitivity.sh).
+gather sensitivity "$R"/sensitivity/runs/*/
+draw sensitivity "$OUT/sensitivity" climbed_first
+# The point robot at the paper's 5e7 frames.
+gather point_robot_5e7 "$R"/point_robot_5e7/runs/*/
+draw point_robot_5e7 "$OUT/point_robot_5e7" found_ep1
+# The MuJoCo tasks, one environment at a time (each has its own strategy columns).
+gather cheetah "$R"/runs/sparse_cheetah_dir_*/
+draw cheetah "$OUT/mujoco" reached_goal_side
+gather ant "$R"/runs/sparse_ant_goal_*/
+draw ant "$OUT/mujoco" success_ep1 success_ep6
+# The authors' code beside hyperx on the strategy metric (tools/authors_code/).
+echo "## authors_comparison -> $OUT/authors_comparison"
+echo
+mkdir -p "$OUT/authors_comparison"
+python3 tools/authors_code/compare_strategy.py --authors "$R"/authors_comparison/authors/*.csv.gz \
+  --ours "$R"/authors_comparison/hyperx/* --windows 6 --svg "$OUT/authors_comparison/strategy.svg"
