@@ -2,6 +2,7 @@
 // mid-run and restored into one built from another seed, which must continue bit for bit.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <functional>
 #include <sstream>
 
@@ -212,6 +213,37 @@ TEST(Archive, RejectsAnotherPathShapeOrTypeATruncationAndAFlippedByteNamingTheEn
                   "checksum mismatch");
   Everything y;
   EXPECT_NO_THROW(load(bytes, y));
+}
+
+// An empty destination takes the archive's shape. A matrix without elements passes the byte
+// bound at any shape, so its shape is checked on its own: a dimension that is no Index, or one
+// that the destination's type fixes otherwise, is refused before anything is resized.
+TEST(Archive, AnEmptyMatrixTakesOnlyAShapeItsTypeCanHold) {
+  Matrix<float> empty(3, 0);
+  const std::string bytes = save(empty);
+  const std::size_t rows_at = bytes.find("agent") + 5 + 1;  // after the name and the type code
+  std::string huge = bytes;
+  const std::uint64_t rows = std::uint64_t(1) << 63;  // a negative Index
+  std::memcpy(huge.data() + rows_at, &rows, sizeof rows);
+  EXPECT_CONTAINS(error_of([&] {
+                    Matrix<float> m;
+                    load(huge, m);
+                  }),
+                  "checkpoint entry 'agent': shape 9223372036854775808x0 has a dimension above "
+                  "9223372036854775807");
+  EXPECT_CONTAINS(error_of([&] {
+                    Eigen::Matrix<float, 2, Eigen::Dynamic> m;
+                    load(bytes, m);
+                  }),
+                  "checkpoint entry 'agent': the archive holds 3x0, expected 2 rows and any "
+                  "columns (the destination's type)");
+  Matrix<float> m;
+  load(bytes, m);
+  EXPECT_EQ(m.rows(), 3);
+  EXPECT_EQ(m.cols(), 0);
+  Eigen::Matrix<float, 3, Eigen::Dynamic> fixed;
+  load(bytes, fixed);
+  EXPECT_EQ(fixed.cols(), 0);
 }
 
 template <class E>

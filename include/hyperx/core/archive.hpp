@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <cstring>
 #include <istream>
+#include <limits>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -215,6 +216,7 @@ class ArchiveReader {
         detail::require(value.size() == 0, "checkpoint entry '", path, "': expected shape ",
                         value.rows(), "x", value.cols(), ", the archive holds ", e.rows, "x",
                         e.cols);
+        require_shape<T>(path, e);
         require_bytes(path, e.rows, e.cols, sizeof(S));
         value.resize(Index(e.rows), Index(e.cols));
       }
@@ -315,6 +317,23 @@ class ArchiveReader {
     detail::require(fits, "checkpoint entry '", path, "': ", rows, "x", cols,
                     " elements do not fit into the ", left_,
                     " bytes left in the file (corrupt length?)");
+  }
+  /// An empty matrix takes the archive's shape, so the shape must be one its type can hold: a
+  /// dimension fixed by the type must match, and each must be an Eigen Index (signed). With no
+  /// elements the byte bound holds for any shape, so nothing else would catch a corrupt one.
+  template <class T>
+  static void require_shape(const std::string& path, const ArchiveEntry& e) {
+    constexpr auto largest = std::uint64_t(std::numeric_limits<Index>::max());
+    detail::require(e.rows <= largest && e.cols <= largest, "checkpoint entry '", path, "': shape ",
+                    e.rows, "x", e.cols, " has a dimension above ", largest, " (corrupt file?)");
+    constexpr auto rows = T::RowsAtCompileTime, cols = T::ColsAtCompileTime;
+    detail::require(
+        (rows == Eigen::Dynamic || e.rows == std::uint64_t(rows)) &&
+            (cols == Eigen::Dynamic || e.cols == std::uint64_t(cols)),
+        "checkpoint entry '", path, "': the archive holds ", e.rows, "x", e.cols, ", expected ",
+        rows == Eigen::Dynamic ? std::string("any") : std::to_string(rows), " rows and ",
+        cols == Eigen::Dynamic ? std::string("any") : std::to_string(cols),
+        " columns (the destination's type)");
   }
   /// A string or vector is written as one column of `rows` elements. Any other width is a
   /// corrupt entry, and must be refused before `rows` sizes an allocation: with 0 columns the

@@ -184,11 +184,11 @@ void gemm(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
 template <class Dst, class Lhs, class Rhs>
 void gemm_add(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
   using D = std::remove_cvref_t<Dst>;
+  if (dst.size() == 0) return;
+  if (gemm_detail::register_product(dst, lhs, rhs, true)) return;
   if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
-    dst.noalias() += lhs * rhs;
+    dst.noalias() += lhs * rhs;  // a row-major destination (a row vector here): Eigen's own path
   } else {
-    if (dst.size() == 0) return;
-    if (gemm_detail::register_product(dst, lhs, rhs, true)) return;
     if (gemm_detail::eigen_packs_nothing(dst, lhs, rhs)) {
       dst.noalias() += lhs * rhs;
       return;

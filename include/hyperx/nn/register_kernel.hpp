@@ -101,6 +101,9 @@ HYPERX_AVX512 inline void tile(const float* a, Index lda, View b, float* c, Inde
   }
 }
 
+/// The mask of the first `rows` (1 to 16) lanes of a vector.
+inline __mmask16 rows_mask(Index rows) { return __mmask16(0xFFFFu >> (16 - rows)); }
+
 /// The tiles of NR columns j0, j0 + NR, ... below n_end, over every block of 32 rows.
 template <int NR, bool Accumulate>
 HYPERX_AVX512 inline Index column_tiles(Index m, Index j0, Index n_end, Index k, const float* a,
@@ -110,13 +113,12 @@ HYPERX_AVX512 inline Index column_tiles(Index m, Index j0, Index n_end, Index k,
     float* cj = c + j0 * ldc;
     Index i = 0;
     for (; i + 32 <= m; i += 32)
-      tile<2, NR, Accumulate>(a + i, lda, bj, cj + i, ldc, k, __mmask16(0xFFFF));
+      tile<2, NR, Accumulate>(a + i, lda, bj, cj + i, ldc, k, rows_mask(16));
     const Index rest = m - i;
     if (rest > 16)
-      tile<2, NR, Accumulate>(a + i, lda, bj, cj + i, ldc, k, __mmask16((1u << (rest - 16)) - 1u));
+      tile<2, NR, Accumulate>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest - 16));
     else if (rest > 0)
-      tile<1, NR, Accumulate>(a + i, lda, bj, cj + i, ldc, k,
-                              __mmask16(rest == 16 ? 0xFFFFu : (1u << rest) - 1u));
+      tile<1, NR, Accumulate>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest));
   }
   return j0;
 }
