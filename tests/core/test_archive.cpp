@@ -216,34 +216,96 @@ TEST(Archive, RejectsAnotherPathShapeOrTypeATruncationAndAFlippedByteNamingTheEn
 }
 
 // An empty destination takes the archive's shape. A matrix without elements passes the byte
-// bound at any shape, so its shape is checked on its own: a dimension that is no Index, or one
-// that the destination's type fixes otherwise, is refused before anything is resized.
+// bound at any shape, so its shape is checked on its own: a dimension that is no Index, one the
+// destination's type fixes otherwise, or one beyond the type's inline capacity is refused
+// before anything is resized.
 TEST(Archive, AnEmptyMatrixTakesOnlyAShapeItsTypeCanHold) {
-  Matrix<float> empty(3, 0);
-  const std::string bytes = save(empty);
-  const std::size_t rows_at = bytes.find("agent") + 5 + 1;  // after the name and the type code
-  std::string huge = bytes;
-  const std::uint64_t rows = std::uint64_t(1) << 63;  // a negative Index
-  std::memcpy(huge.data() + rows_at, &rows, sizeof rows);
+  const auto with_dimension = [](std::string bytes, int which, std::uint64_t value) {
+    const std::size_t at = bytes.find("agent") + 5 + 1 + 8 * which;  // after name and type
+    std::memcpy(bytes.data() + at, &value, sizeof value);
+    return bytes;
+  };
+  const std::uint64_t huge = std::uint64_t(1) << 63;  // a negative Index
+  Matrix<float> three_by_none(3, 0), none_by_three(0, 3), three_by_two(3, 2);
+  const std::string rows_3x0 = save(three_by_none), cols_0x3 = save(none_by_three),
+                    full_3x2 = save(three_by_two);
   EXPECT_CONTAINS(error_of([&] {
                     Matrix<float> m;
-                    load(huge, m);
+                    load(with_dimension(rows_3x0, 0, huge), m);
                   }),
                   "checkpoint entry 'agent': shape 9223372036854775808x0 has a dimension above "
                   "9223372036854775807");
   EXPECT_CONTAINS(error_of([&] {
+                    Matrix<float> m;
+                    load(with_dimension(cols_0x3, 1, huge), m);
+                  }),
+                  "checkpoint entry 'agent': shape 0x9223372036854775808 has a dimension above");
+  EXPECT_CONTAINS(error_of([&] {
                     Eigen::Matrix<float, 2, Eigen::Dynamic> m;
-                    load(bytes, m);
+                    load(rows_3x0, m);
                   }),
                   "checkpoint entry 'agent': the archive holds 3x0, expected 2 rows and any "
                   "columns (the destination's type)");
+  EXPECT_CONTAINS(error_of([&] {
+                    Vector<float> v;
+                    load(rows_3x0, v);
+                  }),
+                  "the archive holds 3x0, expected any rows and 1 columns");
+  // Three rows where the type holds at most two inline: refused, never written past them.
+  const Vector<float> column = Vector<float>::Ones(3);
+  Vector<float> column_copy = column;
+  EXPECT_CONTAINS(error_of([&] {
+                    Eigen::Matrix<float, Eigen::Dynamic, 1, Eigen::ColMajor, 2, 1> capped;
+                    load(save(column_copy), capped);
+                  }),
+                  "the archive holds 3x1, expected at most 2 rows and 1 columns");
+  // Shapes the types hold are taken.
   Matrix<float> m;
-  load(bytes, m);
+  load(rows_3x0, m);
   EXPECT_EQ(m.rows(), 3);
   EXPECT_EQ(m.cols(), 0);
-  Eigen::Matrix<float, 3, Eigen::Dynamic> fixed;
-  load(bytes, fixed);
-  EXPECT_EQ(fixed.cols(), 0);
+  Eigen::Matrix<float, 3, Eigen::Dynamic> fixed_rows;
+  load(full_3x2, fixed_rows);
+  EXPECT_EQ(Matrix<float>(fixed_rows), three_by_two);
+}
+
+// A matrix of flags is read as bytes that must be 0 or 1, as a single flag is.
+TEST(Archive, AMatrixOfFlagsHoldsOnlyZerosAndOnes) {
+  Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> flags(2, 2);
+  flags << true, false, false, true;
+  std::string bytes = save(flags);
+  Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> back;
+  load(bytes, back);
+  EXPECT_EQ(back, flags);
+  bytes[bytes.find("agent") + 5 + 1 + 16 + 1] = 2;  // the second flag
+  EXPECT_CONTAINS(error_of([&] { load(bytes, back); }),
+                  "checkpoint entry 'agent': a flag holds 2, expected 0 or 1");
+}
+
+// A vector of structures is grown as its elements are read: a longer one in the file extends
+// it, a shorter one shrinks it, and a count beyond the elements present fails at the first
+// missing one, naming it.
+TEST(Archive, AVectorOfStructuresTakesTheElementsTheFileHolds) {
+  std::vector<Leaf> three = {{1, {0.5}}, {2, {}}, {3, {1.0, 2.0}}};
+  const std::string bytes = save(three);
+  std::vector<Leaf> back(5, Leaf{9, {9.0}});
+  load(bytes, back);
+  ASSERT_EQ(back.size(), 3u);
+  EXPECT_EQ(back[2].a, 3);
+  EXPECT_EQ(back[2].v, (std::vector<double>{1.0, 2.0}));
+  std::vector<Leaf> one(1);
+  load(bytes, one);
+  EXPECT_EQ(one.size(), 3u);
+  EXPECT_EQ(one[1].a, 2);
+  std::string more = bytes;
+  const std::uint64_t claimed = 4;
+  const std::size_t size_at = more.find("agent.size") + 10 + 1 + 16;  // the count's value
+  std::memcpy(more.data() + size_at, &claimed, sizeof claimed);
+  EXPECT_CONTAINS(error_of([&] {
+                    std::vector<Leaf> v;
+                    load(more, v);
+                  }),
+                  "agent.3.a");
 }
 
 template <class E>

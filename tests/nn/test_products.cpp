@@ -8,6 +8,8 @@
 
 #include <hyperx/nn/gemm.hpp>
 
+#include "support/errors.hpp"
+
 namespace hyperx {
 namespace {
 
@@ -78,6 +80,54 @@ TEST(Products, AColumnHasTheSameBitsInAnyBatch) {
   // A block of rows: the first 128 rows of W give the first 128 rows of W x.
   nn::gemm(part, w.topRows(128), x);
   EXPECT_EQ(part, all.topRows(128));
+}
+
+// Operands read through their strides (a row of a matrix, a row-major matrix) and a single-row
+// destination (a RowVector, a row of a matrix) take the kernel too, with the same chains: where
+// an operand lies never changes the bits.
+TEST(Products, StridedOperandsAndSingleRowsAreTheChainToo) {
+  if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
+  using RowMajorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  for (const Shape& s : shapes) {
+    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
+    const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
+    const Matrix<float> x = Matrix<float>::Random(3, s.k), w = Matrix<float>::Random(4, s.k);
+    Matrix<float> got;
+    // The right operand a row of X (a column of stride 3).
+    nn::gemm(got, a, x.row(1).transpose());
+    EXPECT_EQ(got, chain(a, x.row(1).transpose(), nullptr));
+    // The left operand a row-major matrix, and a row of W (stride 4).
+    nn::gemm(got, RowMajorMatrix(a), b);
+    EXPECT_EQ(got, chain(a, b, nullptr));
+    nn::gemm(got, w.row(2), b);
+    EXPECT_EQ(got, chain(w.row(2), b, nullptr));
+    // Into a RowVector, and added into a row of a matrix (stride 5): the other rows untouched.
+    Eigen::Matrix<float, 1, Eigen::Dynamic> row;
+    nn::gemm(row, w.row(2), b);
+    EXPECT_EQ(Matrix<float>(row), chain(w.row(2), b, nullptr));
+    Matrix<float> y = Matrix<float>::Random(5, s.n);
+    const Matrix<float> y0 = y, y1 = y.row(1);
+    nn::gemm_add(y.row(1), w.row(2), b);
+    EXPECT_EQ(Matrix<float>(y.row(1)), chain(w.row(2), b, &y1));
+    EXPECT_EQ(y.topRows(1), y0.topRows(1));
+    EXPECT_EQ(y.bottomRows(3), y0.bottomRows(3));
+  }
+}
+
+// An expression operand (not stored) is evaluated by Eigen's path; mismatched shapes are
+// refused with a message naming them, before anything is read or written.
+TEST(Products, ExpressionsAreEvaluatedAndMismatchedShapesRefused) {
+  const Matrix<float> a = Matrix<float>::Random(6, 5), b = Matrix<float>::Random(5, 4);
+  Matrix<float> got;
+  nn::gemm(got, a + a, b);
+  const Matrix<double> want = 2.0 * a.cast<double>() * b.cast<double>();
+  EXPECT_LE((got.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-5);
+  Matrix<float> dst = Matrix<float>::Zero(6, 3);
+  EXPECT_CONTAINS(test::error_of([&] { nn::gemm_add(dst, a, b); }),
+                  "nn::gemm_add: shapes do not agree: 6x3 = 6x5 * 5x4");
+  EXPECT_CONTAINS(test::error_of([&] { nn::gemm(got, a, a); }),
+                  "nn::gemm: shapes do not agree: 6x5 = 6x5 * 6x5");
+  EXPECT_EQ(dst, Matrix<float>::Zero(6, 3));
 }
 
 // double (and a CPU without the kernel): Eigen's blocked product with kept buffers, bit for bit.

@@ -221,6 +221,13 @@ class ArchiveReader {
         value.resize(Index(e.rows), Index(e.cols));
       }
       raw(value.data(), sizeof(S) * std::size_t(value.size()), path);
+      if constexpr (std::is_same_v<S, bool>) {  // a bool must hold 0 or 1 (any other is UB)
+        static_assert(sizeof(bool) == 1);
+        const auto* bytes = reinterpret_cast<const unsigned char*>(value.data());
+        for (Index i = 0; i < value.size(); ++i)
+          detail::require(bytes[i] <= 1, "checkpoint entry '", path, "': a flag holds ",
+                          int(bytes[i]), ", expected 0 or 1");
+      }
     } else if constexpr (std::is_same_v<T, std::string>) {
       const ArchiveEntry e = header(path, detail::type_code<char>());
       require_column(path, e);
@@ -239,8 +246,17 @@ class ArchiveReader {
         std::uint64_t n = 0;
         (*this)(std::string(name) + ".size", n);
         require_bytes(path, n, 1, 1);  // every element is at least one byte
-        resize_or_check(path, value, n);
-        for (std::size_t i = 0; i < value.size(); ++i) {
+        if constexpr (detail::is_std_vector<T>::value) {
+          // Grown as its elements are read, not sized by n first: an element can need far more
+          // memory than its entries' bytes (an Rng 40 bytes), so a corrupt n fails at the first
+          // missing element, having allocated only for the elements the file holds.
+          if (value.size() > n) value.resize(std::size_t(n));
+        } else {
+          resize_or_check(path, value, n);
+        }
+        for (std::size_t i = 0; i < std::size_t(n); ++i) {
+          if constexpr (detail::is_std_vector<T>::value)
+            if (i == value.size()) value.emplace_back();
           if constexpr (std::is_same_v<E, bool>) {
             bool b = false;
             (*this)(std::string(name) + "." + std::to_string(i), b);
@@ -319,21 +335,28 @@ class ArchiveReader {
                     " bytes left in the file (corrupt length?)");
   }
   /// An empty matrix takes the archive's shape, so the shape must be one its type can hold: a
-  /// dimension fixed by the type must match, and each must be an Eigen Index (signed). With no
+  /// dimension fixed by the type must match, one the type caps (MaxRowsAtCompileTime, held
+  /// inline) must stay within the cap, and each must be an Eigen Index (signed). With no
   /// elements the byte bound holds for any shape, so nothing else would catch a corrupt one.
   template <class T>
   static void require_shape(const std::string& path, const ArchiveEntry& e) {
     constexpr auto largest = std::uint64_t(std::numeric_limits<Index>::max());
     detail::require(e.rows <= largest && e.cols <= largest, "checkpoint entry '", path, "': shape ",
                     e.rows, "x", e.cols, " has a dimension above ", largest, " (corrupt file?)");
-    constexpr auto rows = T::RowsAtCompileTime, cols = T::ColsAtCompileTime;
-    detail::require(
-        (rows == Eigen::Dynamic || e.rows == std::uint64_t(rows)) &&
-            (cols == Eigen::Dynamic || e.cols == std::uint64_t(cols)),
-        "checkpoint entry '", path, "': the archive holds ", e.rows, "x", e.cols, ", expected ",
-        rows == Eigen::Dynamic ? std::string("any") : std::to_string(rows), " rows and ",
-        cols == Eigen::Dynamic ? std::string("any") : std::to_string(cols),
-        " columns (the destination's type)");
+    const auto within = [](std::uint64_t n, Index fixed, Index cap) {
+      return (fixed == Eigen::Dynamic || n == std::uint64_t(fixed)) &&
+             (cap == Eigen::Dynamic || n <= std::uint64_t(cap));
+    };
+    const auto describe = [](Index fixed, Index cap) {
+      if (fixed != Eigen::Dynamic) return std::to_string(fixed);
+      return cap == Eigen::Dynamic ? std::string("any") : "at most " + std::to_string(cap);
+    };
+    detail::require(within(e.rows, T::RowsAtCompileTime, T::MaxRowsAtCompileTime) &&
+                        within(e.cols, T::ColsAtCompileTime, T::MaxColsAtCompileTime),
+                    "checkpoint entry '", path, "': the archive holds ", e.rows, "x", e.cols,
+                    ", expected ", describe(T::RowsAtCompileTime, T::MaxRowsAtCompileTime),
+                    " rows and ", describe(T::ColsAtCompileTime, T::MaxColsAtCompileTime),
+                    " columns (the destination's type)");
   }
   /// A string or vector is written as one column of `rows` elements. Any other width is a
   /// corrupt entry, and must be refused before `rows` sizes an allocation: with 0 columns the

@@ -1,12 +1,14 @@
 // Matrix products without allocation, and with the same bits for a column whatever the batch.
 //
-// On a CPU with AVX-512, single-precision products with a column-major destination run the
-// register-tiled kernel of register_kernel.hpp: no packing, every entry of the result the
-// chain sum_p A(i, p) B(p, j) in the order of p, so a column's bits never depend on how many
-// columns the product has. A transposed left operand (W^T in a layer's backward pass) is first
-// copied, transposed, into a buffer each thread keeps.
+// On a CPU with AVX-512, single-precision products of stored operands into a column-major
+// destination (or a single row) run the register-tiled kernel of register_kernel.hpp: no
+// packing, every entry of the result the chain sum_p A(i, p) B(p, j) in the order of p, so a
+// column's bits never depend on how many columns the product has. A left operand whose columns
+// are not contiguous (W^T in a layer's backward pass) is first copied into a buffer each thread
+// keeps. The shapes are checked on every call (hyperx::Error naming them).
 //
-// Elsewhere (double, other CPUs, a row-major destination) Eigen's blocked product runs, with
+// Elsewhere (double, other CPUs, expression operands, a row-major destination of several rows)
+// Eigen's blocked product runs, with
 // the same blocking sizes as Eigen's own (so the results are bit-identical to
 // `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), but with the panels packed
 // into buffers each thread keeps and grows to the largest product it has seen: Eigen's own
@@ -20,6 +22,7 @@
 
 #include <Eigen/Core>
 
+#include "hyperx/core/error.hpp"
 #include "hyperx/core/types.hpp"
 #include "hyperx/nn/register_kernel.hpp"
 
@@ -101,10 +104,13 @@ void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
   Functor(lhs, rhs, dst, alpha, blocking)(0, a_lhs.rows(), 0, a_rhs.cols());
 }
 
-/// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, and
-/// both operands are stored (not expressions) with unit inner stride and no scalar factor.
-/// Returns false, having done nothing, otherwise. The choice depends on the operands' types
-/// and storage only, never on their sizes, so that a column's bits do not depend on the batch.
+/// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, both
+/// operands are stored (not expressions) without a scalar factor, and the destination is
+/// column-major with unit inner stride or a single row. Returns false, having done nothing,
+/// otherwise. The choice depends on the operands' types and on the scalar factors' values,
+/// never on sizes or strides, so that a column's bits do not depend on the batch or on where
+/// an operand lies: strided operands are read through their strides (a left operand whose
+/// columns are not contiguous, W^T or a row of W, is first copied).
 template <class Dst, class Lhs, class Rhs>
 bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumulate) {
   using namespace Eigen;
@@ -113,13 +119,15 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
   using RhsTraits = internal::blas_traits<Rhs>;
   using L = typename internal::remove_all<typename LhsTraits::DirectLinearAccessType>::type;
   using R = typename internal::remove_all<typename RhsTraits::DirectLinearAccessType>::type;
+  // A single row (a RowVector) lies as a column-major 1 x n matrix with ldc its inner stride.
+  constexpr bool one_row = bool(D::Flags & RowMajorBit) && D::RowsAtCompileTime == 1;
   constexpr bool eligible =
       std::is_same_v<typename D::Scalar, float> && std::is_same_v<typename L::Scalar, float> &&
-      std::is_same_v<typename R::Scalar, float> && !(D::Flags & RowMajorBit) &&
+      std::is_same_v<typename R::Scalar, float> &&
       bool(internal::traits<D>::Flags & DirectAccessBit) &&
-      bool(internal::traits<L>::Flags & DirectAccessBit) &&
-      bool(internal::traits<R>::Flags & DirectAccessBit) && !LhsTraits::NeedToConjugate &&
-      !RhsTraits::NeedToConjugate;
+      (one_row || (!(D::Flags & RowMajorBit) && D::InnerStrideAtCompileTime == 1)) &&
+      bool(LhsTraits::HasUsableDirectAccess) && bool(RhsTraits::HasUsableDirectAccess) &&
+      !LhsTraits::NeedToConjugate && !RhsTraits::NeedToConjugate;
   if constexpr (!eligible || !HYPERX_REGISTER_KERNEL) {
     return false;
   } else {
@@ -127,24 +135,35 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
     const auto& lhs = LhsTraits::extract(a_lhs);
     const auto& rhs = RhsTraits::extract(a_rhs);
     if (LhsTraits::extractScalarFactor(a_lhs) != 1.0f ||
-        RhsTraits::extractScalarFactor(a_rhs) != 1.0f || lhs.innerStride() != 1 ||
-        rhs.innerStride() != 1 || dst.innerStride() != 1)
+        RhsTraits::extractScalarFactor(a_rhs) != 1.0f)
       return false;
     const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
     const float* a = lhs.data();
     Index lda = lhs.outerStride();
-    if constexpr (bool(L::Flags & RowMajorBit)) {  // W^T: its columns are W's rows, strided
+    if (bool(L::Flags & RowMajorBit) || lhs.innerStride() != 1) {
+      // W^T (its columns are W's rows) or a strided block: copied, exactly, into columns.
       float* t = thread_buffers<float>().transposed(m * k);
       Map<Matrix<float>>(t, m, k) = lhs;
       a = t;
       lda = m;
     }
-    const register_kernel::View b = bool(R::Flags & RowMajorBit)
-                                        ? register_kernel::View{rhs.data(), rhs.outerStride(), 1}
-                                        : register_kernel::View{rhs.data(), 1, rhs.outerStride()};
-    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate);
+    const register_kernel::View b =
+        bool(R::Flags & RowMajorBit)
+            ? register_kernel::View{rhs.data(), rhs.outerStride(), rhs.innerStride()}
+            : register_kernel::View{rhs.data(), rhs.innerStride(), rhs.outerStride()};
+    const Index ldc = one_row ? dst.innerStride() : dst.outerStride();
+    register_kernel::product(m, n, k, a, lda, b, dst.data(), ldc, accumulate);
     return true;
   }
+}
+
+/// The shapes of dst (+)= lhs * rhs must agree: the register kernel reads and writes by them,
+/// so a mismatch would touch memory outside the operands (or, in a block, beside it).
+template <class Dst, class Lhs, class Rhs>
+void require_shapes(const Dst& dst, const Lhs& lhs, const Rhs& rhs, const char* where) {
+  detail::require(lhs.cols() == rhs.rows() && dst.rows() == lhs.rows() && dst.cols() == rhs.cols(),
+                  where, ": shapes do not agree: ", dst.rows(), "x", dst.cols(), " = ", lhs.rows(),
+                  "x", lhs.cols(), " * ", rhs.rows(), "x", rhs.cols());
 }
 
 /// Whether Eigen evaluates this product without its blocked kernel: small products
@@ -166,10 +185,11 @@ void gemm(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
   using D = std::remove_cvref_t<Dst>;
   if constexpr (requires { dst.resize(lhs.rows(), rhs.cols()); })
     dst.resize(lhs.rows(), rhs.cols());
+  gemm_detail::require_shapes(dst, lhs, rhs, "nn::gemm");
   if (dst.size() == 0) return;
   if (gemm_detail::register_product(dst, lhs, rhs, false)) return;
   if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
-    dst.noalias() = lhs * rhs;  // a row-major destination (a row vector here): Eigen's own path
+    dst.noalias() = lhs * rhs;  // row-major, not taken by the kernel: Eigen's own path
   } else {
     if (gemm_detail::eigen_packs_nothing(dst, lhs, rhs)) {
       dst.noalias() = lhs * rhs;
@@ -184,10 +204,11 @@ void gemm(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
 template <class Dst, class Lhs, class Rhs>
 void gemm_add(Dst&& dst, const Lhs& lhs, const Rhs& rhs) {
   using D = std::remove_cvref_t<Dst>;
+  gemm_detail::require_shapes(dst, lhs, rhs, "nn::gemm_add");
   if (dst.size() == 0) return;
   if (gemm_detail::register_product(dst, lhs, rhs, true)) return;
   if constexpr (bool(D::Flags & Eigen::RowMajorBit)) {
-    dst.noalias() += lhs * rhs;  // a row-major destination (a row vector here): Eigen's own path
+    dst.noalias() += lhs * rhs;  // row-major, not taken by the kernel: Eigen's own path
   } else {
     if (gemm_detail::eigen_packs_nothing(dst, lhs, rhs)) {
       dst.noalias() += lhs * rhs;
