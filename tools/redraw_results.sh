@@ -14,6 +14,9 @@
 #   RESULTS  hyperx-results (default ./build/release/examples/hyperx-results; built when missing)
 #   OUT      where the pictures go (default docs/results)
 set -euo pipefail
+# RESULTS and OUT relative to where the script is called from, as a user would expect.
+[ -n "${RESULTS:-}" ] && RESULTS=$(realpath -m "$RESULTS")
+[ -n "${OUT:-}" ] && OUT=$(realpath -m "$OUT")
 cd "$(dirname "$0")/.."
 RESULTS=${RESULTS:-./build/release/examples/hyperx-results}
 OUT=${OUT:-docs/results}
