@@ -82,10 +82,10 @@ TEST(Products, AColumnHasTheSameBitsInAnyBatch) {
   EXPECT_EQ(part, all.topRows(128));
 }
 
-// Operands read through their strides (a row of a matrix, a row-major matrix) and a single-row
-// destination (a RowVector, a row of a matrix) take the kernel too, with the same chains: where
-// an operand lies never changes the bits.
-TEST(Products, StridedOperandsAndSingleRowsAreTheChainToo) {
+// Operands read through their strides (a row of a matrix, a row-major matrix) take the kernel
+// too, with the same chains: where an operand lies never changes the bits. A row-major
+// destination (a RowVector) is Eigen's product, bit for bit, and leaves the rest untouched.
+TEST(Products, StridedOperandsAreTheChainToo) {
   if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
   using RowMajorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   for (const Shape& s : shapes) {
@@ -101,16 +101,16 @@ TEST(Products, StridedOperandsAndSingleRowsAreTheChainToo) {
     EXPECT_EQ(got, chain(a, b, nullptr));
     nn::gemm(got, w.row(2), b);
     EXPECT_EQ(got, chain(w.row(2), b, nullptr));
-    // Into a RowVector, and added into a row of a matrix (stride 5): the other rows untouched.
-    Eigen::Matrix<float, 1, Eigen::Dynamic> row;
+    // Into a RowVector, and added into a row of a matrix (stride 5): Eigen's results.
+    Eigen::Matrix<float, 1, Eigen::Dynamic> row, want_row;
     nn::gemm(row, w.row(2), b);
-    EXPECT_EQ(Matrix<float>(row), chain(w.row(2), b, nullptr));
+    want_row.noalias() = w.row(2) * b;
+    EXPECT_EQ(row, want_row);
     Matrix<float> y = Matrix<float>::Random(5, s.n);
-    const Matrix<float> y0 = y, y1 = y.row(1);
+    Matrix<float> want = y;
+    want.row(1).noalias() += w.row(2) * b;
     nn::gemm_add(y.row(1), w.row(2), b);
-    EXPECT_EQ(Matrix<float>(y.row(1)), chain(w.row(2), b, &y1));
-    EXPECT_EQ(y.topRows(1), y0.topRows(1));
-    EXPECT_EQ(y.bottomRows(3), y0.bottomRows(3));
+    EXPECT_EQ(y, want);
   }
 }
 

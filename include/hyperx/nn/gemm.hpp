@@ -1,14 +1,14 @@
 // Matrix products without allocation, and with the same bits for a column whatever the batch.
 //
 // On a CPU with AVX-512, single-precision products of stored operands into a column-major
-// destination (or a single row) run the register-tiled kernel of register_kernel.hpp: no
+// destination run the register-tiled kernel of register_kernel.hpp: no
 // packing, every entry of the result the chain sum_p A(i, p) B(p, j) in the order of p, so a
 // column's bits never depend on how many columns the product has. A left operand whose columns
 // are not contiguous (W^T in a layer's backward pass) is first copied into a buffer each thread
 // keeps. The shapes are checked on every call (hyperx::Error naming them).
 //
-// Elsewhere (double, other CPUs, expression operands, a row-major destination of several rows)
-// Eigen's blocked product runs, with
+// Elsewhere (double, other CPUs, expression operands, a row-major destination) Eigen's
+// blocked product runs, with
 // the same blocking sizes as Eigen's own (so the results are bit-identical to
 // `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), but with the panels packed
 // into buffers each thread keeps and grows to the largest product it has seen: Eigen's own
@@ -106,7 +106,7 @@ void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
 
 /// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, both
 /// operands are stored (not expressions) without a scalar factor, and the destination is
-/// column-major with unit inner stride or a single row. Returns false, having done nothing,
+/// column-major with unit inner stride. Returns false, having done nothing,
 /// otherwise. The choice depends on the operands' types and on the scalar factors' values,
 /// never on sizes or strides, so that a column's bits do not depend on the batch or on where
 /// an operand lies: strided operands are read through their strides (a left operand whose
@@ -119,15 +119,15 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
   using RhsTraits = internal::blas_traits<Rhs>;
   using L = typename internal::remove_all<typename LhsTraits::DirectLinearAccessType>::type;
   using R = typename internal::remove_all<typename RhsTraits::DirectLinearAccessType>::type;
-  // A single row (a RowVector) lies as a column-major 1 x n matrix with ldc its inner stride.
-  constexpr bool one_row = bool(D::Flags & RowMajorBit) && D::RowsAtCompileTime == 1;
+  // A row-major destination (a RowVector: one output, the critic's value) is left to Eigen's
+  // matrix-vector product: the kernel would run a single row at 1/16 of its vector width.
   constexpr bool eligible =
       std::is_same_v<typename D::Scalar, float> && std::is_same_v<typename L::Scalar, float> &&
       std::is_same_v<typename R::Scalar, float> &&
-      bool(internal::traits<D>::Flags & DirectAccessBit) &&
-      (one_row || (!(D::Flags & RowMajorBit) && D::InnerStrideAtCompileTime == 1)) &&
-      bool(LhsTraits::HasUsableDirectAccess) && bool(RhsTraits::HasUsableDirectAccess) &&
-      !LhsTraits::NeedToConjugate && !RhsTraits::NeedToConjugate;
+      bool(internal::traits<D>::Flags & DirectAccessBit) && !(D::Flags & RowMajorBit) &&
+      D::InnerStrideAtCompileTime == 1 && bool(LhsTraits::HasUsableDirectAccess) &&
+      bool(RhsTraits::HasUsableDirectAccess) && !LhsTraits::NeedToConjugate &&
+      !RhsTraits::NeedToConjugate;
   if constexpr (!eligible || !HYPERX_REGISTER_KERNEL) {
     return false;
   } else {
@@ -151,8 +151,7 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
         bool(R::Flags & RowMajorBit)
             ? register_kernel::View{rhs.data(), rhs.outerStride(), rhs.innerStride()}
             : register_kernel::View{rhs.data(), rhs.innerStride(), rhs.outerStride()};
-    const Index ldc = one_row ? dst.innerStride() : dst.outerStride();
-    register_kernel::product(m, n, k, a, lda, b, dst.data(), ldc, accumulate);
+    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate);
     return true;
   }
 }

@@ -21,8 +21,8 @@
 // The kernel is compiled for AVX-512 with a function attribute and chosen at run time, so a
 // portable build (no -march) uses it on a CPU that has AVX-512 and Eigen's product elsewhere.
 // nn::gemm (gemm.hpp) gives it every float product of stored operands into a column-major
-// destination or a single row; what it leaves to Eigen (expressions, row-major matrices of
-// several rows) does not have this property.
+// destination; what it leaves to Eigen (expressions, a row-major destination such as the
+// critic's RowVector of values) does not have this property.
 #pragma once
 
 #include <cstdint>
