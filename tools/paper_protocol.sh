@@ -2,8 +2,9 @@
 # Treasure Mountain at the paper's protocol (HyperX, Zintgraf et al. 2021, Fig. 3 and 4):
 # 8e7 frames per run; HyperX and VariBAD 10 seeds each (the paper's count), HyperX also with the
 # authors' file's rew_loss_coeff 0.01 (the seed's table: 1.0), and the three ablations (hyper-state
-# bonus only, error bonus only, VariBAD + state novelty) 5 seeds each. 45 runs of about 76
-# minutes on one core (17,500 frames/s), 57 core-hours in all.
+# bonus only, error bonus only, VariBAD + state novelty) 5 seeds each. 45 runs of about an hour
+# on one core of the 2-core project machine, two at a time (19,500-23,000 frames/s each), about
+# 45 core-hours in all. tools/strategy_count.py counts the seeds that climb first.
 #
 # The runs live in $ROOT/<env>_<method>[_<key><value>]_s<seed>/ and are resumable: a stopped
 # run continues bit-exactly from its last checkpoint (the preset's save_interval, at least every
