@@ -1,15 +1,14 @@
 // Matrix products without allocation, and with the same bits for a column whatever the batch.
 //
 // On a CPU with AVX-512, single-precision products of stored operands into a column-major
-// destination run the register-tiled kernel of register_kernel.hpp: no
-// packing, every entry of the result the chain sum_p A(i, p) B(p, j) in the order of p, so a
-// column's bits never depend on how many columns the product has. A left operand whose columns
-// are not contiguous (W^T in a layer's backward pass) is first copied into a buffer each thread
-// keeps. The shapes are checked on every call (hyperx::Error naming them).
+// destination run the register-tiled kernel of register_kernel.hpp: no packing, every entry of
+// the result the chain sum_p A(i, p) B(p, j) in the order of p, so a column's bits never depend
+// on how many columns the product has. A left operand whose columns are not contiguous (W^T in
+// a layer's backward pass) is first copied into a buffer each thread keeps. The shapes are
+// checked on every call (hyperx::Error naming them).
 //
-// Elsewhere (double, other CPUs, expression operands, a row-major destination) Eigen's
-// blocked product runs, with
-// the same blocking sizes as Eigen's own (so the results are bit-identical to
+// Elsewhere (double, other CPUs, expression operands, a row-major destination) Eigen's blocked
+// product runs, with the same blocking sizes as Eigen's own (so the results are bit-identical to
 // `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), but with the panels packed
 // into buffers each thread keeps and grows to the largest product it has seen: Eigen's own
 // allocates them on every call once they exceed EIGEN_STACK_ALLOCATION_LIMIT (128 KB). Small
@@ -106,8 +105,7 @@ void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
 
 /// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, both
 /// operands are stored (not expressions) without a scalar factor, and the destination is
-/// column-major with unit inner stride. Returns false, having done nothing,
-/// otherwise. The choice depends on the operands' types and on the scalar factors' values,
+/// column-major with unit inner stride. Returns false, having done nothing, otherwise. The choice depends on the operands' types and on the scalar factors' values,
 /// never on sizes or strides, so that a column's bits do not depend on the batch or on where
 /// an operand lies: strided operands are read through their strides (a left operand whose
 /// columns are not contiguous, W^T or a row of W, is first copied).
