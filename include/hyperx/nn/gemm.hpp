@@ -105,10 +105,11 @@ void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
 
 /// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, both
 /// operands are stored (not expressions) without a scalar factor, and the destination is
-/// column-major with unit inner stride. Returns false, having done nothing, otherwise. The choice depends on the operands' types and on the scalar factors' values,
-/// never on sizes or strides, so that a column's bits do not depend on the batch or on where
-/// an operand lies: strided operands are read through their strides (a left operand whose
-/// columns are not contiguous, W^T or a row of W, is first copied).
+/// column-major with unit inner stride. Returns false, having done nothing, otherwise. The
+/// choice depends on the operands' types and on the scalar factors' values, never on sizes or
+/// strides, so that a column's bits do not depend on the batch or on where an operand lies:
+/// strided operands are read through their strides (a left operand whose columns are not
+/// contiguous, W^T or a row of W, is first copied).
 template <class Dst, class Lhs, class Rhs>
 bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumulate) {
   using namespace Eigen;
