@@ -72,6 +72,9 @@ echo
 # Treasure Mountain, one knob at a time from the authors' configuration (tools/sensitivity.sh).
 gather sensitivity "$R"/sensitivity/runs/*/
 draw sensitivity "$OUT/sensitivity" climbed_first
+# The GridWorld at the paper's 1e8 frames.
+gather gridworld_1e8 "$R"/gridworld_1e8/runs/*/
+draw gridworld_1e8 "$OUT/gridworld_1e8" reached_g2 reached_g3
 # The point robot at the paper's 5e7 frames.
 gather point_robot_5e7 "$R"/point_robot_5e7/runs/*/
 draw point_robot_5e7 "$OUT/point_robot_5e7" found_ep1
