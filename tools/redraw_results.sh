@@ -64,10 +64,14 @@ gather paper "$R"/paper/runs/*/
 draw paper "$OUT/paper" climbed_first
 python3 tools/strategy_count.py "$R"/paper/runs/*/
 echo
+python3 tools/strategy_course.py "$R"/paper/runs/*/
+echo
 # Treasure Mountain at 1e7 frames: HyperX and VariBAD beside the baselines RL2 and Humplik et al.
 gather baselines "$R"/runs/treasure_mountain_*/
 draw baselines "$OUT/baselines" climbed_first
 python3 tools/strategy_count.py "$R"/runs/treasure_mountain_*/
+echo
+python3 tools/strategy_course.py "$R"/runs/treasure_mountain_*/
 echo
 # Treasure Mountain, one knob at a time from the authors' configuration (tools/sensitivity.sh).
 gather sensitivity "$R"/sensitivity/runs/*/

@@ -43,8 +43,8 @@ PAPER = {
 }
 
 
-def read_metrics(folder):
-    """The rows of the run's metrics.csv (or metrics.csv.gz) and the file's path."""
+def read_metrics(folder, program="strategy_count.py"):
+    """The rows of the run's metrics.csv (or metrics.csv.gz); errors name `program`."""
     for name, opener in (("metrics.csv", open), ("metrics.csv.gz", gzip.open)):
         path = os.path.join(folder, name)
         if os.path.exists(path):
@@ -53,13 +53,13 @@ def read_metrics(folder):
                 rows = list(reader)
                 columns = reader.fieldnames or []
             if not rows:
-                sys.exit(f"strategy_count.py: {path} has no evaluations yet")
+                sys.exit(f"{program}: {path} has no evaluations yet")
             for column in ("climbed_first", "found"):
                 if column not in columns:
-                    sys.exit(f"strategy_count.py: {path} has no column '{column}' "
+                    sys.exit(f"{program}: {path} has no column '{column}' "
                              "(not a Treasure Mountain run?)")
             return rows
-    sys.exit(f"strategy_count.py: {folder} has no metrics.csv or metrics.csv.gz")
+    sys.exit(f"{program}: {folder} has no metrics.csv or metrics.csv.gz")
 
 
 def final_mean(rows, column, last):

@@ -1,0 +1,135 @@
+"""The course of the Treasure Mountain strategy over each run's training, from its metrics.
+
+Where tools/strategy_count.py counts the seeds whose *final* agent climbs first, this tool says
+how each run got there: how often its evaluations climbed first at all, how those evaluations
+scored, from when on every evaluation did, and the mean return, `found` and the number of
+evaluations climbing first per window of frames. These are the figures the run paragraphs of
+docs/results.md quote.
+
+    python3 tools/strategy_course.py docs/results/paper/runs/*/ [--window 1e7] [--threshold 0.5]
+
+Each argument is a hyperx-train run folder with a metrics.csv (or metrics.csv.gz). Prints two
+Markdown tables, one row per run:
+
+- the whole run: its evaluations; those with `climbed_first` above 0; of them, those at or
+  above the threshold (at least half of the 16 tasks climb first), with the range of their
+  `found` and return; the first frames from which every evaluation climbs first;
+- per window of the run's budget (`num_frames` of its config.json): "return / found /
+  evaluations climbing first of the window's evaluations", the return and `found` being the
+  mean over the window's evaluations; the last window also holds the evaluation at the end of
+  training.
+
+Only the standard library is needed.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+from strategy_count import read_metrics
+
+
+def number(row, column):
+    return float(row[column])
+
+
+def frames_label(frames):
+    """1e7-style label of a frame count: 0, 1e7, 2.5e7, 120k."""
+    if frames == 0:
+        return "0"
+    if frames < 1e6:
+        return f"{frames / 1e3:g}k"
+    exponent = len(str(int(frames))) - 1
+    return f"{frames / 10**exponent:.3g}e{exponent}"
+
+
+def whole_run(name, rows, threshold):
+    """A row of the whole-run table."""
+    climbing = [r for r in rows if number(r, "climbed_first") > 0]
+    most = [r for r in rows if number(r, "climbed_first") >= threshold]
+    found = return_ = "-"
+    if most:
+        f = [number(r, "found") for r in most]
+        g = [number(r, "return_ep1") for r in most]
+        found = f"{min(f):.2f}" if min(f) == max(f) else f"{min(f):.2f}-{max(f):.2f}"
+        return_ = f"{min(g):.0f}" if min(g) == max(g) else f"{min(g):.0f} to {max(g):.0f}"
+    # The first evaluation after which none fails to climb first.
+    since = "-"
+    for i in range(len(rows) - 1, -1, -1):
+        if number(rows[i], "climbed_first") <= 0:
+            break
+        since = frames_label(number(rows[i], "frames"))
+    return f"| {name} | {len(rows)} | {len(climbing)} | {len(most)} | {found} | {return_} | {since} |"
+
+
+def budget(folder, rows):
+    """The run's num_frames from its config.json, else the frames of its last evaluation."""
+    path = os.path.join(folder, "config.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            return float(json.load(f)["config"]["num_frames"])
+    return number(rows[-1], "frames")
+
+
+def per_window(rows, window, frames):
+    """The cells of a row of the per-window table. The windows [k w, (k+1) w) cover the budget;
+    the last one also takes the evaluation at the end, which falls a few frames past it."""
+    count = max(1, math.ceil(frames / window - 1e-9))
+    windows = [[] for _ in range(count)]
+    for r in rows:
+        windows[min(int(number(r, "frames") // window), count - 1)].append(r)
+    cells = []
+    for inside in windows:
+        if not inside:
+            cells.append("-")
+            continue
+        mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
+        mean_found = sum(number(r, "found") for r in inside) / len(inside)
+        climbing = sum(1 for r in inside if number(r, "climbed_first") > 0)
+        cells.append(f"{mean_return:.0f} / {mean_found:.2f} / {climbing} of {len(inside)}")
+    return cells
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("runs", nargs="+", help="hyperx-train run folders")
+    parser.add_argument("--window", type=float, default=1e7,
+                        help="frames per window of the second table (default 1e7)")
+    parser.add_argument("--threshold", type=float, default=0.5,
+                        help="climbed_first at or above which an evaluation counts as mostly "
+                             "climbing first (default 0.5)")
+    args = parser.parse_args()
+    if not args.window > 0:
+        sys.exit(f"strategy_course.py: --window must be positive, got {args.window:g}")
+    if not 0.0 < args.threshold <= 1.0:
+        sys.exit(f"strategy_course.py: --threshold must be in (0, 1], got {args.threshold}")
+
+    runs = []
+    for folder in args.runs:
+        rows = read_metrics(folder, "strategy_course.py")
+        runs.append((os.path.basename(os.path.normpath(folder)), rows, budget(folder, rows)))
+    runs.sort()
+    t = f"{args.threshold:g}"
+    print(f"| run | evaluations | climbing first (> 0) | of them >= {t} | their found | "
+          "their return | every evaluation climbs first from (frames) |")
+    print("|---|--:|--:|--:|---|---|---|")
+    for name, rows, _ in runs:
+        print(whole_run(name, rows, args.threshold))
+    print()
+
+    windows = {name: per_window(rows, args.window, frames) for name, rows, frames in runs}
+    width = max(len(cells) for cells in windows.values())
+    w = args.window
+    heads = [f"{frames_label(i * w)}-{frames_label((i + 1) * w)}" for i in range(width)]
+    print("| run | " + " | ".join(heads) + " |")
+    print("|---|" + "---|" * width)
+    for name, cells in windows.items():
+        print(f"| {name} | " + " | ".join(cells + [""] * (width - len(cells))) + " |")
+    print()
+    print("Per window: mean return_ep1 / mean found / evaluations with climbed_first above 0, "
+          "of the window's evaluations (16 tasks each).")
+
+
+if __name__ == "__main__":
+    main()
