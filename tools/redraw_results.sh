@@ -79,9 +79,13 @@ draw sensitivity "$OUT/sensitivity" climbed_first
 # The GridWorld at the paper's 1e8 frames.
 gather gridworld_1e8 "$R"/gridworld_1e8/runs/*/
 draw gridworld_1e8 "$OUT/gridworld_1e8" reached_g2 reached_g3
+python3 tools/stage_course.py "$R"/gridworld_1e8/runs/*/
+echo
 # The GridWorld and the point robot at a reduced budget, 3e6 frames.
 gather reduced_gridworld "$R"/reduced/runs/gridworld_*/
 draw reduced_gridworld "$OUT/reduced" reached_g2 reached_g3
+python3 tools/stage_course.py --window 1e6 "$R"/reduced/runs/gridworld_*/
+echo
 gather reduced_point_robot "$R"/reduced/runs/point_robot_*/
 draw reduced_point_robot "$OUT/reduced" found_ep1
 # The point robot at the paper's 5e7 frames.

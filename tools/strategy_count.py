@@ -43,8 +43,10 @@ PAPER = {
 }
 
 
-def read_metrics(folder, program="strategy_count.py"):
-    """The rows of the run's metrics.csv (or metrics.csv.gz); errors name `program`."""
+def read_metrics(folder, program="strategy_count.py", needed=("climbed_first", "found"),
+                 kind="Treasure Mountain"):
+    """The rows of the run's metrics.csv (or metrics.csv.gz), which must have the columns
+    `needed` (those of a `kind` run); errors name `program`."""
     for name, opener in (("metrics.csv", open), ("metrics.csv.gz", gzip.open)):
         path = os.path.join(folder, name)
         if os.path.exists(path):
@@ -54,10 +56,10 @@ def read_metrics(folder, program="strategy_count.py"):
                 columns = reader.fieldnames or []
             if not rows:
                 sys.exit(f"{program}: {path} has no evaluations yet")
-            for column in ("climbed_first", "found"):
+            for column in needed:
                 if column not in columns:
                     sys.exit(f"{program}: {path} has no column '{column}' "
-                             "(not a Treasure Mountain run?)")
+                             f"(not a {kind} run?)")
             return rows
     sys.exit(f"{program}: {folder} has no metrics.csv or metrics.csv.gz")
 

@@ -8,6 +8,8 @@ docs/results.md quote.
 
     python3 tools/strategy_course.py docs/results/paper/runs/*/ [--window 1e7] [--threshold 0.5]
 
+(`--window 0` prints the first table only.)
+
 Each argument is a hyperx-train run folder with a metrics.csv (or metrics.csv.gz). Prints two
 Markdown tables, one row per run:
 
@@ -72,15 +74,20 @@ def budget(folder, rows):
     return number(rows[-1], "frames")
 
 
-def per_window(rows, window, frames):
-    """The cells of a row of the per-window table. The windows [k w, (k+1) w) cover the budget;
-    the last one also takes the evaluation at the end, which falls a few frames past it."""
+def windows_of(rows, window, frames):
+    """The evaluations of each window [k window, (k+1) window) of a budget of `frames`; the last
+    window also takes the evaluation at the end, which falls a few frames past the budget."""
     count = max(1, math.ceil(frames / window - 1e-9))
     windows = [[] for _ in range(count)]
     for r in rows:
         windows[min(int(number(r, "frames") // window), count - 1)].append(r)
+    return windows
+
+
+def per_window(rows, window, frames):
+    """The cells of a row of the per-window table."""
     cells = []
-    for inside in windows:
+    for inside in windows_of(rows, window, frames):
         if not inside:
             cells.append("-")
             continue
@@ -95,13 +102,14 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", help="hyperx-train run folders")
     parser.add_argument("--window", type=float, default=1e7,
-                        help="frames per window of the second table (default 1e7)")
+                        help="frames per window of the second table (default 1e7; 0: the first "
+                             "table only, for runs shorter than a window)")
     parser.add_argument("--threshold", type=float, default=0.5,
                         help="climbed_first at or above which an evaluation counts as mostly "
                              "climbing first (default 0.5)")
     args = parser.parse_args()
-    if not args.window > 0:
-        sys.exit(f"strategy_course.py: --window must be positive, got {args.window:g}")
+    if not args.window >= 0:
+        sys.exit(f"strategy_course.py: --window must be 0 or positive, got {args.window:g}")
     if not 0.0 < args.threshold <= 1.0:
         sys.exit(f"strategy_course.py: --threshold must be in (0, 1], got {args.threshold}")
 
@@ -117,6 +125,8 @@ def main():
     for name, rows, _ in runs:
         print(whole_run(name, rows, args.threshold))
     print()
+    if args.window == 0:
+        return
 
     windows = {name: per_window(rows, args.window, frames) for name, rows, frames in runs}
     width = max(len(cells) for cells in windows.values())
