@@ -88,6 +88,17 @@ python3 tools/stage_course.py --window 1e6 "$R"/reduced/runs/gridworld_*/
 echo
 gather reduced_point_robot "$R"/reduced/runs/point_robot_*/
 draw reduced_point_robot "$OUT/reduced" found_ep1
+# Treasure Mountain HyperX and VariBAD at 1e7 frames (seeds 1-3 are the baselines' runs above)
+# and the ablations at 3e6.
+gather reduced_treasure_mountain "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ \
+  "$R"/reduced/runs/treasure_mountain_*/
+draw reduced_treasure_mountain "$OUT/reduced" climbed_first
+python3 tools/strategy_count.py "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ \
+  "$R"/reduced/runs/treasure_mountain_*/
+echo
+python3 tools/strategy_course.py --window 0 "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ \
+  "$R"/reduced/runs/treasure_mountain_*/
+echo
 # The point robot at the paper's 5e7 frames.
 gather point_robot_5e7 "$R"/point_robot_5e7/runs/*/
 draw point_robot_5e7 "$OUT/point_robot_5e7" found_ep1
