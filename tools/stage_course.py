@@ -22,11 +22,9 @@ Prints two Markdown tables, one row per run:
 Only the standard library is needed.
 """
 import argparse
-import os
-import sys
 
-from strategy_count import read_metrics
-from strategy_course import budget, frames_label, number, windows_of
+from strategy_course import (WINDOW_HELP, frames_label, number, print_window_table, read_runs,
+                             window_frames)
 
 STAGES = ("reached_g1", "reached_g2", "reached_g3")
 
@@ -39,21 +37,20 @@ def first_frames(rows, column, at_least):
     return "-"
 
 
+def stage_cell(inside):
+    """Mean share of the tasks reaching each goal and mean return of a window's evaluations."""
+    shares = [sum(number(r, c) for r in inside) / len(inside) for c in STAGES]
+    mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
+    return " / ".join(f"{v:.2f}" for v in shares) + f" / {mean_return:.0f}"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", help="hyperx-train GridWorld run folders")
-    parser.add_argument("--window", type=float, default=1e7,
-                        help="frames per window of the second table (default 1e7; 0: the first "
-                             "table only)")
+    parser.add_argument("--window", type=window_frames, default=1e7, help=WINDOW_HELP)
     args = parser.parse_args()
-    if not args.window >= 0:
-        sys.exit(f"stage_course.py: --window must be 0 or positive, got {args.window:g}")
 
-    runs = []
-    for folder in args.runs:
-        rows = read_metrics(folder, "stage_course.py", STAGES, "Multi-Stage GridWorld")
-        runs.append((os.path.basename(os.path.normpath(folder)), rows, budget(folder, rows)))
-    runs.sort()
+    runs = read_runs(args.runs, "stage_course.py", STAGES, "Multi-Stage GridWorld")
 
     print("| run | evaluations | G1 first (some task / half) | G2 first (some / half) | "
           "G3 first (some / half) | evaluations with G3 in every task |")
@@ -63,30 +60,9 @@ def main():
         every = sum(1 for r in rows if number(r, "reached_g3") >= 1.0)
         print(f"| {name} | {len(rows)} | " + " | ".join(firsts) + f" | {every} |")
     print()
-    if args.window == 0:
-        return
-
-    table = {}
-    for name, rows, frames in runs:
-        cells = []
-        for inside in windows_of(rows, args.window, frames):
-            if not inside:
-                cells.append("-")
-                continue
-            shares = [sum(number(r, c) for r in inside) / len(inside) for c in STAGES]
-            mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
-            cells.append(" / ".join(f"{v:.2f}" for v in shares) + f" / {mean_return:.0f}")
-        table[name] = cells
-    width = max(len(cells) for cells in table.values())
-    w = args.window
-    heads = [f"{frames_label(i * w)}-{frames_label((i + 1) * w)}" for i in range(width)]
-    print("| run | " + " | ".join(heads) + " |")
-    print("|---|" + "---|" * width)
-    for name, cells in table.items():
-        print(f"| {name} | " + " | ".join(cells + [""] * (width - len(cells))) + " |")
-    print()
-    print("Per window: mean share of the tasks reaching G1 / G2 / G3 / mean return_ep1, over the "
-          "window's evaluations (16 tasks each).")
+    print_window_table(runs, args.window, stage_cell,
+                       "Per window: mean share of the tasks reaching G1 / G2 / G3 / mean "
+                       "return_ep1, over the window's evaluations (16 tasks each).")
 
 
 if __name__ == "__main__":

@@ -74,6 +74,27 @@ def budget(folder, rows):
     return number(rows[-1], "frames")
 
 
+WINDOW_HELP = ("frames per window of the second table (default 1e7; 0: the first table only, "
+               "for runs shorter than a window)")
+
+
+def window_frames(text):
+    """The --window option: frames per window, 0 or positive."""
+    frames = float(text)
+    if not frames >= 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or positive, got {text}")
+    return frames
+
+
+def read_runs(folders, program, *needed):
+    """(name, evaluations, budget) of each run folder, sorted by name; `needed` as read_metrics'."""
+    runs = []
+    for folder in folders:
+        rows = read_metrics(folder, program, *needed)
+        runs.append((os.path.basename(os.path.normpath(folder)), rows, budget(folder, rows)))
+    return sorted(runs)
+
+
 def windows_of(rows, window, frames):
     """The evaluations of each window [k window, (k+1) window) of a budget of `frames`; the last
     window also takes the evaluation at the end, which falls a few frames past the budget."""
@@ -84,40 +105,47 @@ def windows_of(rows, window, frames):
     return windows
 
 
-def per_window(rows, window, frames):
-    """The cells of a row of the per-window table."""
-    cells = []
-    for inside in windows_of(rows, window, frames):
-        if not inside:
-            cells.append("-")
-            continue
-        mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
-        mean_found = sum(number(r, "found") for r in inside) / len(inside)
-        climbing = sum(1 for r in inside if number(r, "climbed_first") > 0)
-        cells.append(f"{mean_return:.0f} / {mean_found:.2f} / {climbing} of {len(inside)}")
-    return cells
+def window_cells(rows, window, frames, cell):
+    """A row of a per-window table: cell(the window's evaluations) per window, '-' if none."""
+    return [cell(inside) if inside else "-" for inside in windows_of(rows, window, frames)]
+
+
+def strategy_cell(inside):
+    """Mean return, mean found and the evaluations climbing first of a window's evaluations."""
+    mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
+    mean_found = sum(number(r, "found") for r in inside) / len(inside)
+    climbing = sum(1 for r in inside if number(r, "climbed_first") > 0)
+    return f"{mean_return:.0f} / {mean_found:.2f} / {climbing} of {len(inside)}"
+
+
+def print_window_table(runs, window, cell, legend):
+    """Prints the per-window table of `runs` (as read_runs gives them), one cell(evaluations)
+    per window of each run's budget, and its legend; nothing when `window` is 0."""
+    if window == 0:
+        return
+    cells = {name: window_cells(rows, window, frames, cell) for name, rows, frames in runs}
+    width = max(len(row) for row in cells.values())
+    heads = [f"{frames_label(i * window)}-{frames_label((i + 1) * window)}" for i in range(width)]
+    print("| run | " + " | ".join(heads) + " |")
+    print("|---|" + "---|" * width)
+    for name, row in cells.items():
+        print(f"| {name} | " + " | ".join(row + [""] * (width - len(row))) + " |")
+    print()
+    print(legend)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", help="hyperx-train run folders")
-    parser.add_argument("--window", type=float, default=1e7,
-                        help="frames per window of the second table (default 1e7; 0: the first "
-                             "table only, for runs shorter than a window)")
+    parser.add_argument("--window", type=window_frames, default=1e7, help=WINDOW_HELP)
     parser.add_argument("--threshold", type=float, default=0.5,
                         help="climbed_first at or above which an evaluation counts as mostly "
                              "climbing first (default 0.5)")
     args = parser.parse_args()
-    if not args.window >= 0:
-        sys.exit(f"strategy_course.py: --window must be 0 or positive, got {args.window:g}")
     if not 0.0 < args.threshold <= 1.0:
         sys.exit(f"strategy_course.py: --threshold must be in (0, 1], got {args.threshold}")
 
-    runs = []
-    for folder in args.runs:
-        rows = read_metrics(folder, "strategy_course.py")
-        runs.append((os.path.basename(os.path.normpath(folder)), rows, budget(folder, rows)))
-    runs.sort()
+    runs = read_runs(args.runs, "strategy_course.py")
     t = f"{args.threshold:g}"
     print(f"| run | evaluations | climbing first (> 0) | of them >= {t} | their found | "
           "their return | every evaluation climbs first from (frames) |")
@@ -125,20 +153,9 @@ def main():
     for name, rows, _ in runs:
         print(whole_run(name, rows, args.threshold))
     print()
-    if args.window == 0:
-        return
-
-    windows = {name: per_window(rows, args.window, frames) for name, rows, frames in runs}
-    width = max(len(cells) for cells in windows.values())
-    w = args.window
-    heads = [f"{frames_label(i * w)}-{frames_label((i + 1) * w)}" for i in range(width)]
-    print("| run | " + " | ".join(heads) + " |")
-    print("|---|" + "---|" * width)
-    for name, cells in windows.items():
-        print(f"| {name} | " + " | ".join(cells + [""] * (width - len(cells))) + " |")
-    print()
-    print("Per window: mean return_ep1 / mean found / evaluations with climbed_first above 0, "
-          "of the window's evaluations (16 tasks each).")
+    print_window_table(runs, args.window, strategy_cell,
+                       "Per window: mean return_ep1 / mean found / evaluations with climbed_first "
+                       "above 0, of the window's evaluations (16 tasks each).")
 
 
 if __name__ == "__main__":
