@@ -23,8 +23,8 @@ Only the standard library is needed.
 """
 import argparse
 
-from strategy_course import (WINDOW_HELP, frames_label, number, print_window_table, read_runs,
-                             window_frames)
+from strategy_course import (WINDOW_HELP, frames_label, mean, number, print_window_table,
+                             read_runs, window_frames)
 
 STAGES = ("reached_g1", "reached_g2", "reached_g3")
 
@@ -39,9 +39,8 @@ def first_frames(rows, column, at_least):
 
 def stage_cell(inside):
     """Mean share of the tasks reaching each goal and mean return of a window's evaluations."""
-    shares = [sum(number(r, c) for r in inside) / len(inside) for c in STAGES]
-    mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
-    return " / ".join(f"{v:.2f}" for v in shares) + f" / {mean_return:.0f}"
+    shares = " / ".join(f"{mean(inside, c):.2f}" for c in STAGES)
+    return f"{shares} / {mean(inside, 'return_ep1'):.0f}"
 
 
 def main():

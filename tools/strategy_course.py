@@ -36,6 +36,19 @@ def number(row, column):
     return float(row[column])
 
 
+def mean(rows, column):
+    """The mean of `column` over `rows`."""
+    return sum(number(r, column) for r in rows) / len(rows)
+
+
+def span(values, digits, between):
+    """`values` at `digits` decimals as "min{between}max", or one value if all are equal."""
+    low, high = min(values), max(values)
+    if low == high:
+        return f"{low:.{digits}f}"
+    return f"{low:.{digits}f}{between}{high:.{digits}f}"
+
+
 def frames_label(frames):
     """1e7-style label of a frame count: 0, 1e7, 2.5e7, 120k."""
     if frames == 0:
@@ -52,10 +65,8 @@ def whole_run(name, rows, threshold):
     most = [r for r in rows if number(r, "climbed_first") >= threshold]
     found = return_ = "-"
     if most:
-        f = [number(r, "found") for r in most]
-        g = [number(r, "return_ep1") for r in most]
-        found = f"{min(f):.2f}" if min(f) == max(f) else f"{min(f):.2f}-{max(f):.2f}"
-        return_ = f"{min(g):.0f}" if min(g) == max(g) else f"{min(g):.0f} to {max(g):.0f}"
+        found = span([number(r, "found") for r in most], 2, "-")
+        return_ = span([number(r, "return_ep1") for r in most], 0, " to ")
     # The first evaluation after which none fails to climb first.
     since = "-"
     for i in range(len(rows) - 1, -1, -1):
@@ -112,10 +123,9 @@ def window_cells(rows, window, frames, cell):
 
 def strategy_cell(inside):
     """Mean return, mean found and the evaluations climbing first of a window's evaluations."""
-    mean_return = sum(number(r, "return_ep1") for r in inside) / len(inside)
-    mean_found = sum(number(r, "found") for r in inside) / len(inside)
     climbing = sum(1 for r in inside if number(r, "climbed_first") > 0)
-    return f"{mean_return:.0f} / {mean_found:.2f} / {climbing} of {len(inside)}"
+    return (f"{mean(inside, 'return_ep1'):.0f} / {mean(inside, 'found'):.2f} / "
+            f"{climbing} of {len(inside)}")
 
 
 def print_window_table(runs, window, cell, legend):
