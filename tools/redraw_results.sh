@@ -58,21 +58,24 @@ draw() {
   python3 tools/compress_png.py "$out"/*.png >/dev/null
 }
 
+# treasure GROUP OUT_DIR WINDOW RUN...: a Treasure Mountain group drawn, its seeds counted
+# (strategy_count.py) and its course over training printed (strategy_course.py --window WINDOW).
+treasure() {
+  local group=$1 out=$2 window=$3
+  shift 3
+  gather "$group" "$@"
+  draw "$group" "$out" climbed_first
+  python3 tools/strategy_count.py "$@"
+  echo
+  python3 tools/strategy_course.py --window "$window" "$@"
+  echo
+}
+
 R=docs/results
 # Treasure Mountain at the paper's 8e7 frames (tools/paper_protocol.sh).
-gather paper "$R"/paper/runs/*/
-draw paper "$OUT/paper" climbed_first
-python3 tools/strategy_count.py "$R"/paper/runs/*/
-echo
-python3 tools/strategy_course.py "$R"/paper/runs/*/
-echo
+treasure paper "$OUT/paper" 1e7 "$R"/paper/runs/*/
 # Treasure Mountain at 1e7 frames: HyperX and VariBAD beside the baselines RL2 and Humplik et al.
-gather baselines "$R"/runs/treasure_mountain_*/
-draw baselines "$OUT/baselines" climbed_first
-python3 tools/strategy_count.py "$R"/runs/treasure_mountain_*/
-echo
-python3 tools/strategy_course.py "$R"/runs/treasure_mountain_*/
-echo
+treasure baselines "$OUT/baselines" 1e7 "$R"/runs/treasure_mountain_*/
 # Treasure Mountain, one knob at a time from the authors' configuration (tools/sensitivity.sh).
 gather sensitivity "$R"/sensitivity/runs/*/
 draw sensitivity "$OUT/sensitivity" climbed_first
@@ -90,15 +93,8 @@ gather reduced_point_robot "$R"/reduced/runs/point_robot_*/
 draw reduced_point_robot "$OUT/reduced" found_ep1
 # Treasure Mountain HyperX and VariBAD at 1e7 frames (seeds 1-3 are the baselines' runs above)
 # and the ablations at 3e6.
-gather reduced_treasure_mountain "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ \
-  "$R"/reduced/runs/treasure_mountain_*/
-draw reduced_treasure_mountain "$OUT/reduced" climbed_first
-python3 tools/strategy_count.py "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ \
-  "$R"/reduced/runs/treasure_mountain_*/
-echo
-python3 tools/strategy_course.py --window 0 "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ \
-  "$R"/reduced/runs/treasure_mountain_*/
-echo
+treasure reduced_treasure_mountain "$OUT/reduced" 0 \
+  "$R"/runs/treasure_mountain_{hyperx,varibad}_s*/ "$R"/reduced/runs/treasure_mountain_*/
 # The point robot at the paper's 5e7 frames.
 gather point_robot_5e7 "$R"/point_robot_5e7/runs/*/
 draw point_robot_5e7 "$OUT/point_robot_5e7" found_ep1
