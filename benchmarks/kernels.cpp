@@ -60,9 +60,9 @@ void bm_gemm(benchmark::State& state, Index m, Index k, Index n) {
   report(state, double(n), gemm_flops(m, k, n));
 }
 
-// The same through nn::gemm (the register kernel on a CPU with AVX-512, else Eigen's product
-// with kept buffers), in the three forms of a layer: Y = W X, dW = dY X^T (transposed right
-// operand, the depth is the batch) and dX = W^T dY (transposed left operand).
+// The same through nn::gemm (a register kernel on a CPU with AVX2 and FMA or AVX-512, else
+// Eigen's product with kept buffers), in the three forms of a layer: Y = W X, dW = dY X^T
+// (transposed right operand, the depth is the batch) and dX = W^T dY (transposed left operand).
 enum class Form { forward, weight_grad, input_grad };
 
 void bm_nn_gemm(benchmark::State& state, Form form, Index m, Index k, Index n) {
@@ -210,9 +210,11 @@ void register_all() {
   }
   // nn::gemm at the same shapes, and the backward products of the decoder grid's second layer
   // [64 -> 32] over one trajectory's shard (101 latents x 100 targets = 10,100 pairs).
-  benchmark::AddCustomContext("nn_gemm", hyperx::nn::register_kernel::available()
-                                             ? "register kernel (AVX-512)"
-                                             : "Eigen's blocked product, kept buffers");
+  // HYPERX_REGISTER_KERNEL=none|avx2|avx512 picks the kernel (default: the widest there is).
+  namespace rk = hyperx::nn::register_kernel;
+  benchmark::AddCustomContext(
+      "nn_gemm", rk::available() ? std::string("register kernel (") + rk::name(rk::chosen()) + ")"
+                                 : "Eigen's blocked product, kept buffers");
   for (const Shape& s : shapes) {
     const std::string name = std::string("BM_NnGemm/") + s.what + "_" + std::to_string(s.m) + "x" +
                              std::to_string(s.k) + "x" + std::to_string(s.n);

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <hyperx/nn/register_kernel.hpp>
 #include <hyperx/version.hpp>
 
 #include "cli.hpp"
@@ -149,6 +150,8 @@ void write_run(const Options& o, const std::string& config_json) {
   j["compiler"] = compiler();
   j["cpu"] = cpu_model();
   j["cores"] = std::thread::hardware_concurrency();
+  // The products' bits depend on it: a run is reproduced by the same build on the same kernel.
+  j["register_kernel"] = hyperx::nn::register_kernel::name(hyperx::nn::register_kernel::chosen());
   j["started"] = utc_now();
   j["command"] = o.command;
   j["config"] = json::parse(config_json);

@@ -1,10 +1,12 @@
-// nn::gemm and nn::gemm_add: on a CPU with AVX-512, the register kernel gives every entry of a
-// float product the chain of fused multiply-adds in the order of the depth, for every operand
-// form, remainder of rows and columns and block destination; a column's bits never depend on
-// the batch. Elsewhere, and for double, the result is Eigen's product bit for bit.
+// nn::gemm and nn::gemm_add: each register kernel the CPU runs (AVX2 with FMA, AVX-512) gives
+// every entry of a float product the chain of fused multiply-adds in the order of the depth,
+// for every operand form, remainder of rows and columns and block destination, so the kernels
+// agree bit for bit; a column's bits never depend on the batch. Without a kernel, and for
+// double, the result is Eigen's product bit for bit.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 
 #include <hyperx/nn/gemm.hpp>
 
@@ -17,11 +19,35 @@ struct Shape {
   Index m, k, n;
 };
 
-// Shapes that meet every remainder of the kernel's tiles: rows by 32, 16 and masked; columns
-// by 12, 8, 4 and 1; an empty depth.
-const Shape shapes[] = {{1, 1, 1},    {5, 7, 3},      {16, 64, 12}, {17, 3, 13},
-                        {31, 64, 25}, {32, 64, 100},  {33, 2, 8},   {64, 32, 37},
-                        {100, 9, 4},  {384, 128, 16}, {48, 0, 5},   {7, 200, 1}};
+// Shapes that meet every remainder of the kernels' tiles: rows by 32, 16, 8 and masked; columns
+// by 12, 8, 6, 4, 2 and 1; an empty depth.
+const Shape shapes[] = {{1, 1, 1},     {5, 7, 3},   {16, 64, 12}, {17, 3, 13}, {31, 64, 25},
+                        {32, 64, 100}, {33, 2, 8},  {64, 32, 37}, {100, 9, 4}, {384, 128, 16},
+                        {48, 0, 5},    {7, 200, 1}, {24, 5, 10},  {40, 3, 2}};
+
+namespace rk = nn::register_kernel;
+
+// Puts the kernel chosen before back when a test ends, whatever it chose.
+struct KeepChoice {
+  rk::Isa before = rk::chosen();
+  ~KeepChoice() { rk::choose(before); }
+};
+
+// Runs `check` with each register kernel this CPU runs; skips the test where it runs none.
+template <class Check>
+void with_each_kernel(Check check) {
+  KeepChoice keep;
+  bool ran = false;
+  for (const rk::Isa isa : {rk::Isa::avx2, rk::Isa::avx512})
+    if (rk::supported(isa)) {
+      SCOPED_TRACE(rk::name(isa));
+      rk::choose(isa);
+      check();
+      ran = true;
+    }
+  if (!ran)
+    GTEST_SKIP() << "this CPU runs no register kernel (it has neither AVX2 and FMA nor AVX-512)";
+}
 
 // The reference: C(i, j) = fma(A(i, p), B(p, j), ...) for p = 0..k-1 from zero, then C + that
 // for an accumulating product.
@@ -37,81 +63,84 @@ Matrix<float> chain(const Matrix<float>& a, const Matrix<float>& b, const Matrix
 }
 
 TEST(Products, EveryEntryIsTheChainOfFusedMultiplyAdds) {
-  if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
-  for (const Shape& s : shapes) {
-    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
-    const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
-    const Matrix<float> at = a.transpose(), bt = b.transpose();
-    const Matrix<float> c0 = Matrix<float>::Random(s.m, s.n);
-    const Matrix<float> want = chain(a, b, nullptr), want_add = chain(a, b, &c0);
-    Matrix<float> got;
-    nn::gemm(got, a, b);
-    EXPECT_EQ(got, want);
-    nn::gemm(got, at.transpose(), b);
-    EXPECT_EQ(got, want);
-    nn::gemm(got, a, bt.transpose());
-    EXPECT_EQ(got, want);
-    nn::gemm(got, at.transpose(), bt.transpose());
-    EXPECT_EQ(got, want);
-    got = c0;
-    nn::gemm_add(got, a, bt.transpose());
-    EXPECT_EQ(got, want_add);
-    // Into a block of a wider matrix (a leading dimension other than the rows).
-    Matrix<float> wide = Matrix<float>::Zero(s.m + 5, s.n + 3);
-    wide.block(2, 3, s.m, s.n) = c0;
-    nn::gemm_add(wide.block(2, 3, s.m, s.n), at.transpose(), b);
-    EXPECT_EQ(Matrix<float>(wide.block(2, 3, s.m, s.n)), want_add);
-    EXPECT_EQ(wide.topRows(2).norm() + wide.bottomRows(3).norm() + wide.leftCols(3).norm(), 0);
-  }
+  with_each_kernel([] {
+    for (const Shape& s : shapes) {
+      SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
+      const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
+      const Matrix<float> at = a.transpose(), bt = b.transpose();
+      const Matrix<float> c0 = Matrix<float>::Random(s.m, s.n);
+      const Matrix<float> want = chain(a, b, nullptr), want_add = chain(a, b, &c0);
+      Matrix<float> got;
+      nn::gemm(got, a, b);
+      EXPECT_EQ(got, want);
+      nn::gemm(got, at.transpose(), b);
+      EXPECT_EQ(got, want);
+      nn::gemm(got, a, bt.transpose());
+      EXPECT_EQ(got, want);
+      nn::gemm(got, at.transpose(), bt.transpose());
+      EXPECT_EQ(got, want);
+      got = c0;
+      nn::gemm_add(got, a, bt.transpose());
+      EXPECT_EQ(got, want_add);
+      // Into a block of a wider matrix (a leading dimension other than the rows).
+      Matrix<float> wide = Matrix<float>::Zero(s.m + 5, s.n + 3);
+      wide.block(2, 3, s.m, s.n) = c0;
+      nn::gemm_add(wide.block(2, 3, s.m, s.n), at.transpose(), b);
+      EXPECT_EQ(Matrix<float>(wide.block(2, 3, s.m, s.n)), want_add);
+      EXPECT_EQ(wide.topRows(2).norm() + wide.bottomRows(3).norm() + wide.leftCols(3).norm(), 0);
+    }
+  });
 }
 
 // What the network code relies on: a column of the product has the same bits whether the
 // product has that column alone, a block of columns or all of them (a rollout's 16 against an
 // evaluation's one; a shard of sequences against the batch).
 TEST(Products, AColumnHasTheSameBitsInAnyBatch) {
-  if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
-  const Matrix<float> w = Matrix<float>::Random(384, 128), x = Matrix<float>::Random(128, 2400);
-  Matrix<float> all, part;
-  nn::gemm(all, w, x);
-  for (const auto& [begin, width] : {std::pair<Index, Index>{0, 1}, {7, 1}, {16, 16}, {5, 300}}) {
-    nn::gemm(part, w, x.middleCols(begin, width));
-    EXPECT_EQ(part, all.middleCols(begin, width));
-  }
-  // A block of rows: the first 128 rows of W give the first 128 rows of W x.
-  nn::gemm(part, w.topRows(128), x);
-  EXPECT_EQ(part, all.topRows(128));
+  with_each_kernel([] {
+    const Matrix<float> w = Matrix<float>::Random(384, 128), x = Matrix<float>::Random(128, 2400);
+    Matrix<float> all, part;
+    nn::gemm(all, w, x);
+    for (const auto& [begin, width] : {std::pair<Index, Index>{0, 1}, {7, 1}, {16, 16}, {5, 300}}) {
+      nn::gemm(part, w, x.middleCols(begin, width));
+      EXPECT_EQ(part, all.middleCols(begin, width));
+    }
+    // A block of rows: the first 128 rows of W give the first 128 rows of W x.
+    nn::gemm(part, w.topRows(128), x);
+    EXPECT_EQ(part, all.topRows(128));
+  });
 }
 
 // Operands read through their strides (a row of a matrix, a row-major matrix) take the kernel
 // too, with the same chains: where an operand lies never changes the bits. A row-major
 // destination (a RowVector) is Eigen's product, bit for bit, and leaves the rest untouched.
 TEST(Products, StridedOperandsAreTheChainToo) {
-  if (!nn::register_kernel::available()) GTEST_SKIP() << "this CPU has no AVX-512";
-  using RowMajorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  for (const Shape& s : shapes) {
-    SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
-    const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
-    const Matrix<float> x = Matrix<float>::Random(3, s.k), w = Matrix<float>::Random(4, s.k);
-    Matrix<float> got;
-    // The right operand a row of X (a column of stride 3).
-    nn::gemm(got, a, x.row(1).transpose());
-    EXPECT_EQ(got, chain(a, x.row(1).transpose(), nullptr));
-    // The left operand a row-major matrix, and a row of W (stride 4).
-    nn::gemm(got, RowMajorMatrix(a), b);
-    EXPECT_EQ(got, chain(a, b, nullptr));
-    nn::gemm(got, w.row(2), b);
-    EXPECT_EQ(got, chain(w.row(2), b, nullptr));
-    // Into a RowVector, and added into a row of a matrix (stride 5): Eigen's results.
-    Eigen::Matrix<float, 1, Eigen::Dynamic> row, want_row;
-    nn::gemm(row, w.row(2), b);
-    want_row.noalias() = w.row(2) * b;
-    EXPECT_EQ(row, want_row);
-    Matrix<float> y = Matrix<float>::Random(5, s.n);
-    Matrix<float> want = y;
-    want.row(1).noalias() += w.row(2) * b;
-    nn::gemm_add(y.row(1), w.row(2), b);
-    EXPECT_EQ(y, want);
-  }
+  with_each_kernel([] {
+    using RowMajorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    for (const Shape& s : shapes) {
+      SCOPED_TRACE(testing::Message() << s.m << " x " << s.k << " x " << s.n);
+      const Matrix<float> a = Matrix<float>::Random(s.m, s.k), b = Matrix<float>::Random(s.k, s.n);
+      const Matrix<float> x = Matrix<float>::Random(3, s.k), w = Matrix<float>::Random(4, s.k);
+      Matrix<float> got;
+      // The right operand a row of X (a column of stride 3).
+      nn::gemm(got, a, x.row(1).transpose());
+      EXPECT_EQ(got, chain(a, x.row(1).transpose(), nullptr));
+      // The left operand a row-major matrix, and a row of W (stride 4).
+      nn::gemm(got, RowMajorMatrix(a), b);
+      EXPECT_EQ(got, chain(a, b, nullptr));
+      nn::gemm(got, w.row(2), b);
+      EXPECT_EQ(got, chain(w.row(2), b, nullptr));
+      // Into a RowVector, and added into a row of a matrix (stride 5): Eigen's results.
+      Eigen::Matrix<float, 1, Eigen::Dynamic> row, want_row;
+      nn::gemm(row, w.row(2), b);
+      want_row.noalias() = w.row(2) * b;
+      EXPECT_EQ(row, want_row);
+      Matrix<float> y = Matrix<float>::Random(5, s.n);
+      Matrix<float> want = y;
+      want.row(1).noalias() += w.row(2) * b;
+      nn::gemm_add(y.row(1), w.row(2), b);
+      EXPECT_EQ(y, want);
+    }
+  });
 }
 
 // An expression operand (not stored) is evaluated by Eigen's path; mismatched shapes are
@@ -156,8 +185,40 @@ void same_as_eigen() {
 TEST(Products, DoubleProductsAreEigensBitForBit) { same_as_eigen<double>(); }
 
 TEST(Products, FloatProductsWithoutTheKernelAreEigens) {
-  if (nn::register_kernel::available()) GTEST_SKIP() << "this CPU runs the register kernel";
+  KeepChoice keep;
+  rk::choose(rk::Isa::none);
+  EXPECT_FALSE(rk::available());
   same_as_eigen<float>();
+}
+
+// HYPERX_REGISTER_KERNEL names the kernel (unset: the widest the CPU runs); a name that is no
+// kernel's, or a kernel this CPU lacks, is refused with a message, and choose() then leaves the
+// choice as it was.
+TEST(Products, TheKernelIsChosenByNameAndRefusedWhereTheCpuLacksIt) {
+  KeepChoice keep;
+  ASSERT_EQ(setenv("HYPERX_REGISTER_KERNEL", "avx3", 1), 0);
+  EXPECT_CONTAINS(test::error_of([] { rk::detail::from_environment(); }),
+                  "HYPERX_REGISTER_KERNEL=avx3: expected none, avx2 or avx512");
+  ASSERT_EQ(setenv("HYPERX_REGISTER_KERNEL", "none", 1), 0);
+  EXPECT_EQ(rk::detail::from_environment(), rk::Isa::none);
+  ASSERT_EQ(unsetenv("HYPERX_REGISTER_KERNEL"), 0);
+  EXPECT_EQ(rk::detail::from_environment(), rk::widest());
+  EXPECT_TRUE(rk::supported(rk::Isa::none));
+  for (const rk::Isa isa : {rk::Isa::avx2, rk::Isa::avx512}) {
+    ASSERT_EQ(setenv("HYPERX_REGISTER_KERNEL", rk::name(isa), 1), 0);
+    if (rk::supported(isa)) {
+      EXPECT_EQ(rk::detail::from_environment(), isa);
+      continue;
+    }
+    EXPECT_CONTAINS(test::error_of([] { rk::detail::from_environment(); }),
+                    "this CPU does not run that kernel");
+    const rk::Isa before = rk::chosen();
+    EXPECT_CONTAINS(test::error_of([isa] { rk::choose(isa); }),
+                    std::string("register_kernel::choose(") + rk::name(isa) +
+                        "): this CPU does not run that kernel");
+    EXPECT_EQ(rk::chosen(), before);
+  }
+  ASSERT_EQ(unsetenv("HYPERX_REGISTER_KERNEL"), 0);
 }
 
 // The kernel's results agree with a double-precision product to float rounding.

@@ -1,32 +1,39 @@
-// A register-tiled single-precision product for x86-64 CPUs with AVX-512: C (+)= A B with both
-// operands read where they lie, never packed.
+// A register-tiled single-precision product for x86-64 CPUs with AVX-512 or with AVX2 and FMA:
+// C (+)= A B with both operands read where they lie, never packed.
 //
 // The products of a training iteration are thin: a decoder grid's layers are 32 or 64 rows by
 // thousands of columns, a rollout step's are hundreds of rows by 16 columns. A blocked GEMM
 // (Eigen's) copies panels of both operands into packed buffers before its kernel runs; at
-// these shapes the copies cost as much as the arithmetic. Here a tile of C, 32 rows by up to 12
-// columns, lives in 24 of the 32 vector registers for the whole depth: each step p loads A's
+// these shapes the copies cost as much as the arithmetic. Here a tile of C lives in vector
+// registers for the whole depth: with AVX-512, 32 rows by up to 12 columns in 24 of the 32
+// registers; with AVX2, 16 rows by up to 6 columns in 12 of the 16. Each step p loads A's
 // column p (two vectors, contiguous in a column-major A) and broadcasts B(p, j) for the tile's
 // columns, one fused multiply-add per register:
 //
 //   C(i, j) = sum_{p = 0}^{k-1} A(i, p) B(p, j),   accumulated in the order p = 0, 1, ..., k-1
 //
 // starting from zero, with one rounding per step (the FMA). Every entry of C is that one chain
-// whatever the shapes, the tiles or the thread: a column of C has the same bits in a product of
-// 1 column or of 10,000, and a block of rows or columns the same bits as the whole product.
-// The network code relies on this (a rollout's batch of 16 columns against an evaluation's one;
-// a shard of sequences against the batch). gemm_add adds the chain to C at the end:
-// C(i, j) + sum_p (...), one more rounding.
+// whatever the shapes, the tiles, the thread or the instruction set: a column of C has the same
+// bits in a product of 1 column or of 10,000, a block of rows or columns the same bits as the
+// whole product, and the AVX2 kernel the same bits as the AVX-512 one. The network code relies
+// on this (a rollout's batch of 16 columns against an evaluation's one; a shard of sequences
+// against the batch). gemm_add adds the chain to C at the end: C(i, j) + sum_p (...), one more
+// rounding.
 //
-// The kernel is compiled for AVX-512 with a function attribute and chosen at run time, so a
-// portable build (no -march) uses it on a CPU that has AVX-512 and Eigen's product elsewhere.
-// nn::gemm (gemm.hpp) gives it every float product of stored operands into a column-major
-// destination; what it leaves to Eigen (expressions, a row-major destination such as the
-// critic's RowVector of values) does not have this property.
+// Both kernels are compiled with function attributes and one is chosen at run time (the widest
+// the CPU has, or the one HYPERX_REGISTER_KERNEL names), so a portable build (no -march) uses
+// them too and Eigen's product runs only where neither is there. nn::gemm (gemm.hpp) gives the
+// chosen kernel every float product of stored operands into a column-major destination; what
+// it leaves to Eigen (expressions, a row-major destination such as the critic's RowVector of
+// values) does not have this property.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
+#include <cstdlib>
+#include <string_view>
 
+#include "hyperx/core/error.hpp"
 #include "hyperx/core/types.hpp"
 
 #if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && \
@@ -48,13 +55,7 @@ struct View {
 
 #if HYPERX_REGISTER_KERNEL
 
-/// Whether this CPU runs the kernel (checked once).
-inline bool available() {
-  static const bool yes = __builtin_cpu_supports("avx512f") != 0;
-  return yes;
-}
-
-namespace detail {
+namespace detail::avx512 {
 
 #define HYPERX_AVX512 __attribute__((target("avx512f")))
 
@@ -137,23 +138,217 @@ HYPERX_AVX512 void product(Index m, Index n, Index k, const float* a, Index lda,
 
 #undef HYPERX_AVX512
 
-}  // namespace detail
+}  // namespace detail::avx512
 
-/// C = A B (accumulate = false) or C += A B (true): A is m x k column-major (leading dimension
-/// lda), B a k x n View, C m x n column-major (ldc). Only where available().
-inline void product(Index m, Index n, Index k, const float* a, Index lda, View b, float* c,
-                    Index ldc, bool accumulate) {
-  if (accumulate)
-    detail::product<true>(m, n, k, a, lda, b, c, ldc);
-  else
-    detail::product<false>(m, n, k, a, lda, b, c, ldc);
+namespace detail::avx2 {
+
+#define HYPERX_AVX2 __attribute__((target("avx2,fma")))
+
+/// The lanes of a vector of 8 rows that hold rows: the first `rows` (1 to 8).
+HYPERX_AVX2 inline __m256i rows_mask(Index rows) {
+  return _mm256_cmpgt_epi32(_mm256_set1_epi32(int(rows)),
+                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
 }
 
-#else
+/// A vector of 8 rows at x: all of them (Full) or those of the mask `last`, the others zero.
+template <bool Full>
+HYPERX_AVX2 inline __m256 load(const float* x, __m256i last) {
+  if constexpr (Full)
+    return _mm256_loadu_ps(x);
+  else
+    return _mm256_maskload_ps(x, last);
+}
 
-inline bool available() { return false; }
-inline void product(Index, Index, Index, const float*, Index, View, float*, Index, bool) {}
+/// Writes v's rows to x: all 8 (Full) or those of the mask `last`, leaving the others.
+template <bool Full>
+HYPERX_AVX2 inline void store(float* x, __m256i last, __m256 v) {
+  if constexpr (Full)
+    _mm256_storeu_ps(x, v);
+  else
+    _mm256_maskstore_ps(x, last, v);
+}
 
+/// One tile: V (1 or 2) vectors of 8 rows by NR columns of C. The last vector holds the rows
+/// of `last` (rows_mask); Full says it holds all 8 and needs no mask. Pointers as in the
+/// AVX-512 tile. 2 NR accumulators, A's two vectors and the broadcast take 15 registers at
+/// NR = 6.
+template <int V, int NR, bool Accumulate, bool Full>
+HYPERX_AVX2 inline void tile(const float* a, Index lda, View b, float* c, Index ldc, Index k,
+                             __m256i last) {
+  static_assert(V == 1 || V == 2);
+  __m256 c0[NR], c1[NR];
+#pragma GCC unroll 8
+  for (int j = 0; j < NR; ++j) c0[j] = c1[j] = _mm256_setzero_ps();
+  const float* bp = b.data;
+  const Index bs = b.col_stride;
+  for (Index p = 0; p < k; ++p, a += lda, bp += b.row_stride) {
+    if constexpr (V == 2) {
+      const __m256 a0 = _mm256_loadu_ps(a), a1 = load<Full>(a + 8, last);
+#pragma GCC unroll 8
+      for (int j = 0; j < NR; ++j) {
+        const __m256 x = _mm256_broadcast_ss(bp + j * bs);
+        c0[j] = _mm256_fmadd_ps(a0, x, c0[j]);
+        c1[j] = _mm256_fmadd_ps(a1, x, c1[j]);
+      }
+    } else {
+      const __m256 a0 = load<Full>(a, last);
+#pragma GCC unroll 8
+      for (int j = 0; j < NR; ++j)
+        c0[j] = _mm256_fmadd_ps(a0, _mm256_broadcast_ss(bp + j * bs), c0[j]);
+    }
+  }
+#pragma GCC unroll 8
+  for (int j = 0; j < NR; ++j) {
+    float* cj = c + j * ldc;
+    if constexpr (V == 2) {
+      __m256 o0 = c0[j], o1 = c1[j];
+      if constexpr (Accumulate) {
+        o0 = _mm256_add_ps(_mm256_loadu_ps(cj), o0);
+        o1 = _mm256_add_ps(load<Full>(cj + 8, last), o1);
+      }
+      _mm256_storeu_ps(cj, o0);
+      store<Full>(cj + 8, last, o1);
+    } else {
+      __m256 o0 = c0[j];
+      if constexpr (Accumulate) o0 = _mm256_add_ps(load<Full>(cj, last), o0);
+      store<Full>(cj, last, o0);
+    }
+  }
+}
+
+/// The tiles of NR columns j0, j0 + NR, ... below n_end, over every block of 16 rows.
+template <int NR, bool Accumulate>
+HYPERX_AVX2 inline Index column_tiles(Index m, Index j0, Index n_end, Index k, const float* a,
+                                      Index lda, View b, float* c, Index ldc) {
+  for (; j0 + NR <= n_end; j0 += NR) {
+    const View bj{b.data + j0 * b.col_stride, b.row_stride, b.col_stride};
+    float* cj = c + j0 * ldc;
+    Index i = 0;
+    for (; i + 16 <= m; i += 16)
+      tile<2, NR, Accumulate, true>(a + i, lda, bj, cj + i, ldc, k, rows_mask(8));
+    const Index rest = m - i;
+    if (rest > 8)
+      tile<2, NR, Accumulate, false>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest - 8));
+    else if (rest > 0)
+      tile<1, NR, Accumulate, false>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest));
+  }
+  return j0;
+}
+
+template <bool Accumulate>
+HYPERX_AVX2 void product(Index m, Index n, Index k, const float* a, Index lda, View b, float* c,
+                         Index ldc) {
+  Index j = column_tiles<6, Accumulate>(m, 0, n, k, a, lda, b, c, ldc);
+  j = column_tiles<4, Accumulate>(m, j, n, k, a, lda, b, c, ldc);
+  j = column_tiles<2, Accumulate>(m, j, n, k, a, lda, b, c, ldc);
+  column_tiles<1, Accumulate>(m, j, n, k, a, lda, b, c, ldc);
+}
+
+#undef HYPERX_AVX2
+
+}  // namespace detail::avx2
+
+#endif  // HYPERX_REGISTER_KERNEL
+
+/// The kernels: none (Eigen's product), AVX2 with FMA, AVX-512.
+enum class Isa { none, avx2, avx512 };
+
+/// The name HYPERX_REGISTER_KERNEL takes for it: "none", "avx2" or "avx512".
+inline const char* name(Isa isa) {
+  switch (isa) {
+    case Isa::avx2: return "avx2";
+    case Isa::avx512: return "avx512";
+    case Isa::none: break;
+  }
+  return "none";
+}
+
+/// Whether this build and CPU can run the kernel (none always can).
+inline bool supported(Isa isa) {
+#if HYPERX_REGISTER_KERNEL
+  switch (isa) {
+    case Isa::avx512: return __builtin_cpu_supports("avx512f") != 0;
+    case Isa::avx2:
+      return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0;
+    case Isa::none: break;
+  }
 #endif
+  return isa == Isa::none;
+}
+
+/// The widest kernel this CPU runs.
+inline Isa widest() {
+  return supported(Isa::avx512) ? Isa::avx512 : supported(Isa::avx2) ? Isa::avx2 : Isa::none;
+}
+
+namespace detail {
+
+/// The kernel HYPERX_REGISTER_KERNEL names (unset or empty: the widest), refused with a message
+/// when the value is not a kernel's name or this CPU does not run that kernel.
+inline Isa from_environment() {
+  const char* value = std::getenv("HYPERX_REGISTER_KERNEL");
+  if (value == nullptr || *value == 0) return widest();
+  for (const Isa isa : {Isa::none, Isa::avx2, Isa::avx512})
+    if (std::string_view(value) == name(isa)) {
+      hyperx::detail::require(supported(isa), "HYPERX_REGISTER_KERNEL=", value,
+                              ": this CPU does not run that kernel (the widest it runs is ",
+                              name(widest()), ")");
+      return isa;
+    }
+  throw Error(hyperx::detail::concat("HYPERX_REGISTER_KERNEL=", value,
+                                     ": expected none, avx2 or avx512 (or unset: the widest "
+                                     "this CPU runs, here ",
+                                     name(widest()), ")"));
+}
+
+inline std::atomic<Isa>& choice() {
+  static std::atomic<Isa> isa{from_environment()};
+  return isa;
+}
+
+}  // namespace detail
+
+/// The kernel nn::gemm runs: HYPERX_REGISTER_KERNEL's, else the widest (read at the first call).
+inline Isa chosen() { return detail::choice().load(std::memory_order_relaxed); }
+
+/// Makes nn::gemm run `isa` from now on (tests and benchmarks compare the kernels with it). Not
+/// to be called while another thread computes a product. Throws hyperx::Error, choosing
+/// nothing, when this CPU does not run `isa`.
+inline void choose(Isa isa) {
+  hyperx::detail::require(supported(isa), "register_kernel::choose(", name(isa),
+                          "): this CPU does not run that kernel (the widest it runs is ",
+                          name(widest()), ")");
+  detail::choice().store(isa, std::memory_order_relaxed);
+}
+
+/// Whether nn::gemm runs a register kernel (rather than Eigen's product).
+inline bool available() { return chosen() != Isa::none; }
+
+/// C = A B (accumulate = false) or C += A B (true) with the chosen kernel: A is m x k
+/// column-major (leading dimension lda), B a k x n View, C m x n column-major (ldc). Only where
+/// available().
+inline void product([[maybe_unused]] Index m, [[maybe_unused]] Index n, [[maybe_unused]] Index k,
+                    [[maybe_unused]] const float* a, [[maybe_unused]] Index lda,
+                    [[maybe_unused]] View b, [[maybe_unused]] float* c, [[maybe_unused]] Index ldc,
+                    [[maybe_unused]] bool accumulate) {
+#if HYPERX_REGISTER_KERNEL
+  switch (chosen()) {
+    case Isa::avx512:
+      if (accumulate)
+        detail::avx512::product<true>(m, n, k, a, lda, b, c, ldc);
+      else
+        detail::avx512::product<false>(m, n, k, a, lda, b, c, ldc);
+      return;
+    case Isa::avx2:
+      if (accumulate)
+        detail::avx2::product<true>(m, n, k, a, lda, b, c, ldc);
+      else
+        detail::avx2::product<false>(m, n, k, a, lda, b, c, ldc);
+      return;
+    case Isa::none: break;
+  }
+#endif
+  throw Error("register_kernel::product: no kernel is chosen (nn::gemm checks available())");
+}
 
 }  // namespace hyperx::nn::register_kernel
