@@ -107,6 +107,9 @@ struct RunInfo {
   int processes = 1;         ///< of a data-parallel run (mpirun -np K)
   Index keep = 0;            ///< --keep: checkpoints kept besides the newest
   bool tensorboard = false;  ///< --tensorboard: event files in tensorboard/
+  /// The products' kernel it was trained with ("none", "avx2", "avx512"; "" in a config.json
+  /// from before the entry).
+  std::string register_kernel;
   train::AgentConfig config;
 };
 
@@ -123,7 +126,15 @@ RunInfo read_run(const std::filesystem::path& dir);
 /// `config_json`, which is train::to_json of the agent's configuration).
 void write_run(const Options& o, const std::string& config_json);
 
-/// Adds the current time to config.json's "resumed" list.
+/// On --resume: makes the products run the kernel the run was trained with, so that it goes on
+/// bit-exactly, unless HYPERX_REGISTER_KERNEL names another or this CPU lacks it (a run whose
+/// config.json predates the entry ran the AVX-512 kernel where the CPU had it, Eigen's product
+/// elsewhere). Returns a line for the log when the kernel differs from the run's, else "".
+/// Throws hyperx::Error for a HYPERX_REGISTER_KERNEL the CPU cannot run.
+std::string resume_register_kernel(const RunInfo& run);
+
+/// Adds the current time to config.json's "resumed" list, and {"time", "from", "to"} to its
+/// "register_kernel_changes" when the products now run another kernel than the run's.
 void note_resumed(const std::filesystem::path& dir);
 
 /// Records in config.json that the run was extended: its "config" becomes `config_json` (the

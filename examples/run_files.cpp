@@ -1,8 +1,10 @@
 // config.json of a run directory: written when a run starts, read to resume or evaluate it.
 #include <chrono>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -84,6 +86,18 @@ void write_json(const fs::path& file, const json& j) {
   files::write_atomically(file, j.dump(2) + "\n");
 }
 
+/// The kernel a run was trained with: config.json's entry, or for a run from before the entry
+/// the rule of the builds that wrote it (the AVX-512 kernel where the CPU has it, else none).
+nn::register_kernel::Isa trained_kernel(const std::string& recorded) {
+  namespace rk = nn::register_kernel;
+  rk::Isa isa = rk::Isa::none;
+  if (!recorded.empty()) {
+    detail::require(rk::parse(recorded, isa), "unknown register kernel '", recorded, "'");
+    return isa;
+  }
+  return rk::supported(rk::Isa::avx512) ? rk::Isa::avx512 : rk::Isa::none;
+}
+
 }  // namespace
 
 void apply_json_config(train::AgentConfig& c, const fs::path& file) {
@@ -123,6 +137,14 @@ RunInfo read_run(const fs::path& dir) {
       r.threads = integer("threads", 1, ThreadPool::max_threads).get<unsigned>();
     if (j.contains("processes")) r.processes = integer("processes", 1, 1e6).get<int>();
     if (j.contains("keep")) r.keep = integer("keep", 0, 1e6).get<Index>();
+    if (j.contains("register_kernel")) {
+      const json& v = j["register_kernel"];
+      nn::register_kernel::Isa isa{};
+      detail::require(v.is_string() && nn::register_kernel::parse(v.get<std::string>(), isa), "'",
+                      file.string(), "': \"register_kernel\" must be \"none\", \"avx2\" or ",
+                      "\"avx512\", got ", v.dump());
+      r.register_kernel = v.get<std::string>();
+    }
     if (j.contains("tensorboard")) {
       detail::require(j["tensorboard"].is_boolean(), "'", file.string(),
                       "': \"tensorboard\" must be true or false, got ", j["tensorboard"].dump());
@@ -167,10 +189,39 @@ void note_extended(const fs::path& dir, const std::string& config_json, double n
   write_json(dir / "config.json", j);
 }
 
+std::string resume_register_kernel(const RunInfo& run) {
+  namespace rk = nn::register_kernel;
+  const rk::Isa now = rk::chosen();  // throws for a HYPERX_REGISTER_KERNEL it cannot run
+  const rk::Isa trained = trained_kernel(run.register_kernel);
+  if (now == trained) return "";
+  const char* variable = std::getenv("HYPERX_REGISTER_KERNEL");
+  if (variable != nullptr && *variable != 0)
+    return detail::concat("the run was trained with the register kernel ", rk::name(trained),
+                          "; HYPERX_REGISTER_KERNEL=", variable, " resumes it with ", rk::name(now),
+                          ", whose products round differently");
+  if (rk::supported(trained)) {
+    rk::choose(trained);
+    return "";
+  }
+  return detail::concat("the run was trained with the register kernel ", rk::name(trained),
+                        ", which this CPU lacks; it resumes with ", rk::name(now),
+                        ", whose products round differently");
+}
+
 void note_resumed(const fs::path& dir) {
   json j = parse_file(dir / "config.json");
   if (!j.contains("resumed") || !j["resumed"].is_array()) j["resumed"] = json::array();
-  j["resumed"].push_back(utc_now());
+  const std::string now = utc_now();
+  j["resumed"].push_back(now);
+  const std::string recorded =
+      j.contains("register_kernel") && j["register_kernel"].is_string() ? j["register_kernel"] : "";
+  const char* from = nn::register_kernel::name(trained_kernel(recorded));
+  const char* to = nn::register_kernel::name(nn::register_kernel::chosen());
+  if (std::string_view(from) != to) {
+    json& changes = j["register_kernel_changes"];
+    if (!changes.is_array()) changes = json::array();
+    changes.push_back({{"time", now}, {"from", from}, {"to", to}});
+  }
   write_json(dir / "config.json", j);
 }
 

@@ -16,6 +16,7 @@
 #include <CLI/CLI.hpp>
 
 #include <hyperx/core/allocator.hpp>
+#include <hyperx/nn/register_kernel.hpp>
 #include <hyperx/train/checkpoint.hpp>
 
 #include "cli.hpp"
@@ -232,6 +233,8 @@ int main(int argc, char** argv) {
     for (int i = 0; i < argc; ++i) o.command += (i ? " " : "") + std::string(argv[i]);
     cli::check_threads("--threads", threads);
     o.threads = threads;
+    // A HYPERX_REGISTER_KERNEL the CPU cannot run is refused here, before any file is touched.
+    (void)nn::register_kernel::chosen();
     if (!resume.empty()) {
       std::string conflicts;
       for (const char* name :
@@ -241,6 +244,10 @@ int main(int argc, char** argv) {
                       (fs::path(resume) / "config.json").string(), "; it cannot be combined with",
                       conflicts);
       const cli::RunInfo run = cli::read_run(resume);
+      // The products of the kernel the run was trained with, so that it goes on bit-exactly.
+      const std::string kernel_note = cli::resume_register_kernel(run);
+      if (!kernel_note.empty() && o.rank() == 0)
+        std::printf("hyperx-train: %s\n", kernel_note.c_str());
       // One trainer per run folder: a second one fails here, naming the first one's PID.
       if (o.rank() == 0) {
         lock.emplace(resume);

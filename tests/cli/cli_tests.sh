@@ -180,15 +180,17 @@ kill_resume)
   mkdir -p "$WORK"
   write_tiny_json "$WORK/tiny.json"
 
-  # A: uninterrupted, configured from the JSON file.
-  "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
-    --config "$WORK/tiny.json" --out "$A" >"$WORK/A.log"
+  # A: uninterrupted, configured from the JSON file. A and B run Eigen's products
+  # (HYPERX_REGISTER_KERNEL=none); B resumes without the variable and must take them again from
+  # its config.json, or its metrics would differ from A's on a CPU with a register kernel.
+  HYPERX_REGISTER_KERNEL=none "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES \
+    --seed 3 --config "$WORK/tiny.json" --out "$A" >"$WORK/A.log"
   grep -q "^done: $FRAMES frames" "$WORK/A.log" || fail "run A did not finish: $(cat "$WORK/A.log")"
 
   # B: the same run configured with --set, SIGKILLed once it has a checkpoint and a metrics row
   # past it, then resumed.
-  "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 \
-    --set "${TINY[@]}" --out "$B" >"$WORK/B1.log" &
+  HYPERX_REGISTER_KERNEL=none "$TRAIN" --env treasure_mountain --method hyperx --frames $FRAMES \
+    --seed 3 --set "${TINY[@]}" --out "$B" >"$WORK/B1.log" &
   pid=$!
   at_checkpoint=-1
   for _ in $(seq 2000); do
@@ -208,8 +210,11 @@ kill_resume)
 
   expect_error 2 "cannot be combined with --env" "$TRAIN" --resume "$B" --env gridworld
   expect_error 2 "cannot be combined with --set" "$TRAIN" --resume "$B" --set latent_dim=4
+  expect_error 2 "HYPERX_REGISTER_KERNEL=avx3: expected none, avx2 or avx512" \
+    env HYPERX_REGISTER_KERNEL=avx3 "$TRAIN" --resume "$B"
   "$TRAIN" --resume "$B" >"$WORK/B2.log"
   grep -q "resuming hyperx on treasure_mountain" "$WORK/B2.log" || fail "no resume line"
+  grep -q "round differently" "$WORK/B2.log" && fail "B resumed with another kernel: $(cat "$WORK/B2.log")"
   grep -q "^done: $FRAMES frames" "$WORK/B2.log" || fail "run B did not finish: $(cat "$WORK/B2.log")"
 
   # The resumed run wrote what the uninterrupted one did.
@@ -232,18 +237,21 @@ kill_resume)
   grep -q "<svg" "$A/rollouts/task0.svg" || fail "rollouts/task0.svg is not an SVG"
   grep -q "<polyline" "$A/rollouts/task0.svg" || fail "rollouts/task0.svg has no path"
   for key in '"env": "treasure_mountain"' '"method": "hyperx"' '"seed": 3' '"library_version"' \
-    '"compiler"' '"cores"' '"started"' '"latent_dim": 3' '"num_frames": 8000'; do
+    '"compiler"' '"cores"' '"started"' '"register_kernel": "none"' '"latent_dim": 3' \
+    '"num_frames": 8000'; do
     grep -q "$key" "$A/config.json" || fail "config.json lacks $key"
   done
   grep -q '"resumed"' "$B/config.json" || fail "config.json of B does not record the resume"
+  grep -q '"register_kernel_changes"' "$B/config.json" && fail "config.json of B records a kernel change"
   ls "$A"/rollouts/*.tmp "$A"/*.tmp 2>/dev/null && fail "temporary files left behind"
 
   # C: on two threads, stopped by SIGTERM (it saves a checkpoint and exits with 128 + 15), then
-  # resumed on one: the threads do not change the results either.
+  # resumed on one: the threads do not change the results either (Eigen's products, as A's).
   C=$WORK/C
   rm -rf "$C"
-  stop_at_first_row "$C" "$WORK/C1.log" "$TRAIN" --env treasure_mountain --method hyperx \
-    --frames $FRAMES --seed 3 --threads 2 --set "${TINY[@]}" --out "$C"
+  stop_at_first_row "$C" "$WORK/C1.log" env HYPERX_REGISTER_KERNEL=none "$TRAIN" \
+    --env treasure_mountain --method hyperx --frames $FRAMES --seed 3 --threads 2 \
+    --set "${TINY[@]}" --out "$C"
   grep -q "^stopped: " "$WORK/C1.log" || fail "run C did not report the stop: $(cat "$WORK/C1.log")"
   grep -q "continue with: .*--resume" "$WORK/C1.log" || fail "run C did not say how to resume"
   "$TRAIN" --resume "$C" --threads 1 >"$WORK/C2.log"

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 #include <hyperx/nn/gemm.hpp>
 
@@ -30,7 +31,15 @@ namespace rk = nn::register_kernel;
 // Puts the kernel chosen before back when a test ends, whatever it chose.
 struct KeepChoice {
   rk::Isa before = rk::chosen();
-  ~KeepChoice() { rk::choose(before); }
+  ~KeepChoice() { rk::detail::choice().store(before); }
+};
+
+// Puts HYPERX_REGISTER_KERNEL back as it was (set or unset) when a test ends.
+struct KeepVariable {
+  const char* name = "HYPERX_REGISTER_KERNEL";
+  bool was_set = std::getenv(name) != nullptr;
+  std::string value = was_set ? std::getenv(name) : "";
+  ~KeepVariable() { was_set ? setenv(name, value.c_str(), 1) : unsetenv(name); }
 };
 
 // Runs `check` with each register kernel this CPU runs; skips the test where it runs none.
@@ -196,6 +205,7 @@ TEST(Products, FloatProductsWithoutTheKernelAreEigens) {
 // choice as it was.
 TEST(Products, TheKernelIsChosenByNameAndRefusedWhereTheCpuLacksIt) {
   KeepChoice keep;
+  KeepVariable keep_variable;
   ASSERT_EQ(setenv("HYPERX_REGISTER_KERNEL", "avx3", 1), 0);
   EXPECT_CONTAINS(test::error_of([] { rk::detail::from_environment(); }),
                   "HYPERX_REGISTER_KERNEL=avx3: expected none, avx2 or avx512");
@@ -211,14 +221,22 @@ TEST(Products, TheKernelIsChosenByNameAndRefusedWhereTheCpuLacksIt) {
       continue;
     }
     EXPECT_CONTAINS(test::error_of([] { rk::detail::from_environment(); }),
-                    "this CPU does not run that kernel");
+                    "this CPU (or build) does not run that kernel");
     const rk::Isa before = rk::chosen();
     EXPECT_CONTAINS(test::error_of([isa] { rk::choose(isa); }),
                     std::string("register_kernel::choose(") + rk::name(isa) +
-                        "): this CPU does not run that kernel");
+                        "): this CPU (or build) does not run that kernel");
     EXPECT_EQ(rk::chosen(), before);
   }
-  ASSERT_EQ(unsetenv("HYPERX_REGISTER_KERNEL"), 0);
+  // The names round-trip, as config.json records them.
+  for (const rk::Isa isa : {rk::Isa::none, rk::Isa::avx2, rk::Isa::avx512}) {
+    rk::Isa parsed = rk::Isa::none;
+    EXPECT_TRUE(rk::parse(rk::name(isa), parsed));
+    EXPECT_EQ(parsed, isa);
+  }
+  rk::Isa untouched = rk::Isa::avx2;
+  EXPECT_FALSE(rk::parse("AVX2", untouched));
+  EXPECT_EQ(untouched, rk::Isa::avx2);
 }
 
 // The kernel's results agree with a double-precision product to float rounding.

@@ -1,13 +1,15 @@
 // Matrix products without allocation, and with the same bits for a column whatever the batch.
 //
-// On a CPU with AVX-512, single-precision products of stored operands into a column-major
-// destination run the register-tiled kernel of register_kernel.hpp: no packing, every entry of
+// On an x86-64 CPU with AVX-512, or with AVX2 and FMA, single-precision products of stored
+// operands into a column-major destination run a register-tiled kernel of register_kernel.hpp
+// (the widest, or the one HYPERX_REGISTER_KERNEL names): no packing, every entry of
 // the result the chain sum_p A(i, p) B(p, j) in the order of p, so a column's bits never depend
 // on how many columns the product has. A left operand whose columns are not contiguous (W^T in
 // a layer's backward pass) is first copied into a buffer each thread keeps. The shapes are
 // checked on every call (hyperx::Error naming them).
 //
-// Elsewhere (double, other CPUs, expression operands, a row-major destination) Eigen's blocked
+// Elsewhere (double, CPUs with neither kernel or HYPERX_REGISTER_KERNEL=none, expression
+// operands, a row-major destination) Eigen's blocked
 // product runs, with the same blocking sizes as Eigen's own (so the results are bit-identical to
 // `dst.noalias() = lhs * rhs` and `dst.noalias() += lhs * rhs`), but with the panels packed
 // into buffers each thread keeps and grows to the largest product it has seen: Eigen's own
@@ -103,7 +105,7 @@ void blocked_add(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs) {
   Functor(lhs, rhs, dst, alpha, blocking)(0, a_lhs.rows(), 0, a_rhs.cols());
 }
 
-/// dst (+)= lhs * rhs by the register kernel, when the scalars are float, the CPU has it, both
+/// dst (+)= lhs * rhs by the register kernel, when the scalars are float, one is chosen, both
 /// operands are stored (not expressions) without a scalar factor, and the destination is
 /// column-major with unit inner stride. Returns false, having done nothing, otherwise. The
 /// choice depends on the operands' types and on the scalar factors' values, never on sizes or
@@ -127,7 +129,7 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
       D::InnerStrideAtCompileTime == 1 && bool(LhsTraits::HasUsableDirectAccess) &&
       bool(RhsTraits::HasUsableDirectAccess) && !LhsTraits::NeedToConjugate &&
       !RhsTraits::NeedToConjugate;
-  if constexpr (!eligible || !HYPERX_REGISTER_KERNEL) {
+  if constexpr (!eligible || !HYPERX_HAS_REGISTER_KERNEL) {
     return false;
   } else {
     if (!register_kernel::available()) return false;

@@ -38,10 +38,10 @@
 
 #if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && \
     !defined(HYPERX_NO_REGISTER_KERNEL)
-#define HYPERX_REGISTER_KERNEL 1
+#define HYPERX_HAS_REGISTER_KERNEL 1
 #include <immintrin.h>
 #else
-#define HYPERX_REGISTER_KERNEL 0
+#define HYPERX_HAS_REGISTER_KERNEL 0
 #endif
 
 namespace hyperx::nn::register_kernel {
@@ -53,7 +53,7 @@ struct View {
   Index row_stride, col_stride;
 };
 
-#if HYPERX_REGISTER_KERNEL
+#if HYPERX_HAS_REGISTER_KERNEL
 
 namespace detail::avx512 {
 
@@ -170,8 +170,8 @@ HYPERX_AVX2 inline void store(float* x, __m256i last, __m256 v) {
 
 /// One tile: V (1 or 2) vectors of 8 rows by NR columns of C. The last vector holds the rows
 /// of `last` (rows_mask); Full says it holds all 8 and needs no mask. Pointers as in the
-/// AVX-512 tile. 2 NR accumulators, A's two vectors and the broadcast take 15 registers at
-/// NR = 6.
+/// AVX-512 tile. At NR = 6 the 12 accumulators, A's two vectors and the broadcast take 15
+/// registers, the mask of a masked tile the 16th.
 template <int V, int NR, bool Accumulate, bool Full>
 HYPERX_AVX2 inline void tile(const float* a, Index lda, View b, float* c, Index ldc, Index k,
                              __m256i last) {
@@ -248,12 +248,13 @@ HYPERX_AVX2 void product(Index m, Index n, Index k, const float* a, Index lda, V
 
 }  // namespace detail::avx2
 
-#endif  // HYPERX_REGISTER_KERNEL
+#endif  // HYPERX_HAS_REGISTER_KERNEL
 
 /// The kernels: none (Eigen's product), AVX2 with FMA, AVX-512.
 enum class Isa { none, avx2, avx512 };
 
-/// The name HYPERX_REGISTER_KERNEL takes for it: "none", "avx2" or "avx512".
+/// Its name, as HYPERX_REGISTER_KERNEL and a run's config.json give it: "none", "avx2" or
+/// "avx512".
 inline const char* name(Isa isa) {
   switch (isa) {
     case Isa::avx2: return "avx2";
@@ -265,7 +266,7 @@ inline const char* name(Isa isa) {
 
 /// Whether this build and CPU can run the kernel (none always can).
 inline bool supported(Isa isa) {
-#if HYPERX_REGISTER_KERNEL
+#if HYPERX_HAS_REGISTER_KERNEL
   switch (isa) {
     case Isa::avx512: return __builtin_cpu_supports("avx512f") != 0;
     case Isa::avx2:
@@ -281,24 +282,33 @@ inline Isa widest() {
   return supported(Isa::avx512) ? Isa::avx512 : supported(Isa::avx2) ? Isa::avx2 : Isa::none;
 }
 
+/// The kernel of a name ("none", "avx2", "avx512"); false where the name is no kernel's.
+inline bool parse(std::string_view text, Isa& isa) {
+  for (const Isa candidate : {Isa::none, Isa::avx2, Isa::avx512})
+    if (text == name(candidate)) {
+      isa = candidate;
+      return true;
+    }
+  return false;
+}
+
 namespace detail {
 
 /// The kernel HYPERX_REGISTER_KERNEL names (unset or empty: the widest), refused with a message
-/// when the value is not a kernel's name or this CPU does not run that kernel.
+/// when the value is not a kernel's name or this CPU (or build) does not run that kernel.
 inline Isa from_environment() {
   const char* value = std::getenv("HYPERX_REGISTER_KERNEL");
   if (value == nullptr || *value == 0) return widest();
-  for (const Isa isa : {Isa::none, Isa::avx2, Isa::avx512})
-    if (std::string_view(value) == name(isa)) {
-      hyperx::detail::require(supported(isa), "HYPERX_REGISTER_KERNEL=", value,
-                              ": this CPU does not run that kernel (the widest it runs is ",
-                              name(widest()), ")");
-      return isa;
-    }
-  throw Error(hyperx::detail::concat("HYPERX_REGISTER_KERNEL=", value,
-                                     ": expected none, avx2 or avx512 (or unset: the widest "
-                                     "this CPU runs, here ",
-                                     name(widest()), ")"));
+  Isa isa = Isa::none;
+  hyperx::detail::require(parse(value, isa), "HYPERX_REGISTER_KERNEL=", value,
+                          ": expected none, avx2 or avx512 (or unset: the widest this CPU "
+                          "runs, here ",
+                          name(widest()), ")");
+  hyperx::detail::require(supported(isa), "HYPERX_REGISTER_KERNEL=", value,
+                          ": this CPU (or build) does not run that kernel (the widest it runs "
+                          "is ",
+                          name(widest()), ")");
+  return isa;
 }
 
 inline std::atomic<Isa>& choice() {
@@ -308,15 +318,18 @@ inline std::atomic<Isa>& choice() {
 
 }  // namespace detail
 
-/// The kernel nn::gemm runs: HYPERX_REGISTER_KERNEL's, else the widest (read at the first call).
+/// The kernel nn::gemm runs: HYPERX_REGISTER_KERNEL's, else the widest (the variable is read at
+/// the first use of the choice: chosen(), available(), choose() or a product).
 inline Isa chosen() { return detail::choice().load(std::memory_order_relaxed); }
 
 /// Makes nn::gemm run `isa` from now on (tests and benchmarks compare the kernels with it). Not
 /// to be called while another thread computes a product. Throws hyperx::Error, choosing
-/// nothing, when this CPU does not run `isa`.
+/// nothing, when this CPU (or build) does not run `isa`, or when it is the first use of the
+/// choice and HYPERX_REGISTER_KERNEL holds a value chosen() refuses.
 inline void choose(Isa isa) {
   hyperx::detail::require(supported(isa), "register_kernel::choose(", name(isa),
-                          "): this CPU does not run that kernel (the widest it runs is ",
+                          "): this CPU (or build) does not run that kernel (the widest it runs "
+                          "is ",
                           name(widest()), ")");
   detail::choice().store(isa, std::memory_order_relaxed);
 }
@@ -327,11 +340,17 @@ inline bool available() { return chosen() != Isa::none; }
 /// C = A B (accumulate = false) or C += A B (true) with the chosen kernel: A is m x k
 /// column-major (leading dimension lda), B a k x n View, C m x n column-major (ldc). Only where
 /// available().
-inline void product([[maybe_unused]] Index m, [[maybe_unused]] Index n, [[maybe_unused]] Index k,
-                    [[maybe_unused]] const float* a, [[maybe_unused]] Index lda,
-                    [[maybe_unused]] View b, [[maybe_unused]] float* c, [[maybe_unused]] Index ldc,
-                    [[maybe_unused]] bool accumulate) {
-#if HYPERX_REGISTER_KERNEL
+inline void product(Index m, Index n, Index k, [[maybe_unused]] const float* a,
+                    [[maybe_unused]] Index lda, [[maybe_unused]] View b, float* c, Index ldc,
+                    bool accumulate) {
+  if (k == 0) {
+    // The empty chain: +0 in every entry, C + (+0) when accumulating. A's storage may be null
+    // then, and the tiles' pointer arithmetic (a + i) is not run on it.
+    for (Index j = 0; j < n; ++j)
+      for (Index i = 0; i < m; ++i) c[i + j * ldc] = accumulate ? c[i + j * ldc] + 0.0f : 0.0f;
+    return;
+  }
+#if HYPERX_HAS_REGISTER_KERNEL
   switch (chosen()) {
     case Isa::avx512:
       if (accumulate)
