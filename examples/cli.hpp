@@ -14,6 +14,7 @@
 #include <hyperx/core/communicator.hpp>
 #include <hyperx/core/files.hpp>
 #include <hyperx/core/thread_pool.hpp>
+#include <hyperx/nn/register_kernel.hpp>
 #include <hyperx/train/config.hpp>
 #include <hyperx/train/fields.hpp>
 #include <hyperx/train/presets.hpp>
@@ -92,6 +93,9 @@ struct Options {
   [[nodiscard]] int processes() const { return communicator ? communicator->size() : 1; }
   [[nodiscard]] int rank() const { return communicator ? communicator->rank() : 0; }
   int run_processes = 1;  ///< resume: the processes the run was trained by
+  /// resume: the products' kernel the run was trained with (recorded if the products now run
+  /// another)
+  nn::register_kernel::Isa trained_kernel = nn::register_kernel::Isa::none;
 
   // hyperx-eval
   Index eval_tasks = 100;
@@ -126,16 +130,23 @@ RunInfo read_run(const std::filesystem::path& dir);
 /// `config_json`, which is train::to_json of the agent's configuration).
 void write_run(const Options& o, const std::string& config_json);
 
+/// The kernel a resumed run was trained with, and a line for the log ("" when the products
+/// run that kernel again).
+struct ResumedKernel {
+  nn::register_kernel::Isa trained = nn::register_kernel::Isa::none;
+  std::string note;
+};
+
 /// On --resume: makes the products run the kernel the run was trained with, so that it goes on
 /// bit-exactly, unless HYPERX_REGISTER_KERNEL names another or this CPU lacks it (a run whose
 /// config.json predates the entry ran the AVX-512 kernel where the CPU had it, Eigen's product
-/// elsewhere). Returns a line for the log when the kernel differs from the run's, else "".
-/// Throws hyperx::Error for a HYPERX_REGISTER_KERNEL the CPU cannot run.
-std::string resume_register_kernel(const RunInfo& run);
+/// elsewhere). Throws hyperx::Error for a HYPERX_REGISTER_KERNEL the CPU cannot run.
+ResumedKernel resume_register_kernel(const RunInfo& run);
 
 /// Adds the current time to config.json's "resumed" list, and {"time", "from", "to"} to its
-/// "register_kernel_changes" when the products now run another kernel than the run's.
-void note_resumed(const std::filesystem::path& dir);
+/// "register_kernel_changes" when the products now run another kernel than `trained`, the
+/// run's.
+void note_resumed(const std::filesystem::path& dir, nn::register_kernel::Isa trained);
 
 /// Records in config.json that the run was extended: its "config" becomes `config_json` (the
 /// agent's configuration with the new num_frames), and {"time", "num_frames"} joins its

@@ -189,38 +189,37 @@ void note_extended(const fs::path& dir, const std::string& config_json, double n
   write_json(dir / "config.json", j);
 }
 
-std::string resume_register_kernel(const RunInfo& run) {
+ResumedKernel resume_register_kernel(const RunInfo& run) {
   namespace rk = nn::register_kernel;
   const rk::Isa now = rk::chosen();  // throws for a HYPERX_REGISTER_KERNEL it cannot run
-  const rk::Isa trained = trained_kernel(run.register_kernel);
-  if (now == trained) return "";
+  ResumedKernel r{.trained = trained_kernel(run.register_kernel), .note = ""};
+  if (now == r.trained) return r;
   const char* variable = std::getenv("HYPERX_REGISTER_KERNEL");
   if (variable != nullptr && *variable != 0)
-    return detail::concat("the run was trained with the register kernel ", rk::name(trained),
-                          "; HYPERX_REGISTER_KERNEL=", variable, " resumes it with ", rk::name(now),
-                          ", whose products round differently");
-  if (rk::supported(trained)) {
-    rk::choose(trained);
-    return "";
-  }
-  return detail::concat("the run was trained with the register kernel ", rk::name(trained),
-                        ", which this CPU lacks; it resumes with ", rk::name(now),
-                        ", whose products round differently");
+    r.note = detail::concat("the run was trained with the register kernel ", rk::name(r.trained),
+                            "; HYPERX_REGISTER_KERNEL=", variable, " resumes it with ",
+                            rk::name(now), ", whose products round differently");
+  else if (rk::supported(r.trained))
+    rk::choose(r.trained);
+  else
+    r.note = detail::concat("the run was trained with the register kernel ", rk::name(r.trained),
+                            ", which this CPU lacks; it resumes with ", rk::name(now),
+                            ", whose products round differently");
+  return r;
 }
 
-void note_resumed(const fs::path& dir) {
+void note_resumed(const fs::path& dir, nn::register_kernel::Isa trained) {
   json j = parse_file(dir / "config.json");
   if (!j.contains("resumed") || !j["resumed"].is_array()) j["resumed"] = json::array();
   const std::string now = utc_now();
   j["resumed"].push_back(now);
-  const std::string recorded =
-      j.contains("register_kernel") && j["register_kernel"].is_string() ? j["register_kernel"] : "";
-  const char* from = nn::register_kernel::name(trained_kernel(recorded));
-  const char* to = nn::register_kernel::name(nn::register_kernel::chosen());
-  if (std::string_view(from) != to) {
+  const nn::register_kernel::Isa running = nn::register_kernel::chosen();
+  if (running != trained) {
     json& changes = j["register_kernel_changes"];
     if (!changes.is_array()) changes = json::array();
-    changes.push_back({{"time", now}, {"from", from}, {"to", to}});
+    changes.push_back({{"time", now},
+                       {"from", nn::register_kernel::name(trained)},
+                       {"to", nn::register_kernel::name(running)}});
   }
   write_json(dir / "config.json", j);
 }

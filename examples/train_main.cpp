@@ -245,9 +245,10 @@ int main(int argc, char** argv) {
                       conflicts);
       const cli::RunInfo run = cli::read_run(resume);
       // The products of the kernel the run was trained with, so that it goes on bit-exactly.
-      const std::string kernel_note = cli::resume_register_kernel(run);
-      if (!kernel_note.empty() && o.rank() == 0)
-        std::printf("hyperx-train: %s\n", kernel_note.c_str());
+      const cli::ResumedKernel kernel = cli::resume_register_kernel(run);
+      if (!kernel.note.empty() && o.rank() == 0)
+        std::printf("hyperx-train: %s\n", kernel.note.c_str());
+      o.trained_kernel = kernel.trained;
       // One trainer per run folder: a second one fails here, naming the first one's PID.
       if (o.rank() == 0) {
         lock.emplace(resume);

@@ -339,7 +339,7 @@ int train_agent(const Options& o) {
   const fs::path checkpoint_dir = checkpoint_of(dir, o.rank());
   if (o.resume) {
     train::load_checkpoint(agent, checkpoint_dir);
-    if (lead) note_resumed(dir);
+    if (lead) note_resumed(dir, o.trained_kernel);
     if (lead)
       std::printf(
           "hyperx-train: resuming %s on %s (seed %llu) in %s at iteration %ld, %.0f frames\n",

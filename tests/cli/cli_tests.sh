@@ -254,6 +254,34 @@ kill_resume)
     --set "${TINY[@]}" --out "$C"
   grep -q "^stopped: " "$WORK/C1.log" || fail "run C did not report the stop: $(cat "$WORK/C1.log")"
   grep -q "continue with: .*--resume" "$WORK/C1.log" || fail "run C did not say how to resume"
+  # D: a copy of the stopped C, resumed on a register kernel where the CPU has one: the log
+  # says its products round differently, and config.json records the change from none.
+  D=$WORK/D
+  rm -rf "$D"
+  cp -r "$C" "$D"
+  changed=""
+  for kernel in avx512 avx2; do
+    status=0
+    HYPERX_REGISTER_KERNEL=$kernel "$TRAIN" --resume "$D" >"$WORK/D.log" 2>&1 || status=$?
+    if [[ $status != 0 ]]; then
+      [[ $status == 2 ]] && grep -q "does not run that kernel" "$WORK/D.log" ||
+        fail "resuming D with $kernel: exit $status: $(cat "$WORK/D.log")"
+      continue
+    fi
+    note="trained with the register kernel none; HYPERX_REGISTER_KERNEL=$kernel resumes it"
+    grep -q "$note with $kernel, whose products round differently" "$WORK/D.log" || fail "D: no note of the kernel change: $(cat "$WORK/D.log")"
+    grep -q '"register_kernel_changes"' "$D/config.json" &&
+      [[ $(grep -c '"from": "none"' "$D/config.json") == 1 ]] &&
+      grep -q "\"to\": \"$kernel\"" "$D/config.json" ||
+      fail "D: config.json does not record the change: $(cat "$D/config.json")"
+    changed=$kernel
+    break
+  done
+  if [[ -n $changed ]]; then
+    echo "ok: a resume on the $changed kernel is noted and recorded"
+  else
+    echo "this CPU has no register kernel: the change of kernel on resume is not exercised"
+  fi
   "$TRAIN" --resume "$C" --threads 1 >"$WORK/C2.log"
   diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$C/metrics.csv") ||
     fail "metrics.csv of the stopped and resumed run differs"
