@@ -21,10 +21,12 @@ struct Shape {
 };
 
 // Shapes that meet every remainder of the kernels' tiles: rows by 32, 16, 8 and masked; columns
-// by 12, 8, 6, 4, 2 and 1; an empty depth.
-const Shape shapes[] = {{1, 1, 1},     {5, 7, 3},   {16, 64, 12}, {17, 3, 13}, {31, 64, 25},
-                        {32, 64, 100}, {33, 2, 8},  {64, 32, 37}, {100, 9, 4}, {384, 128, 16},
-                        {48, 0, 5},    {7, 200, 1}, {24, 5, 10},  {40, 3, 2}};
+// by 12, 8, 6, 4, 2 and 1; an empty depth; depths the AVX2 kernel takes in blocks (three of
+// them, the last one shorter).
+const Shape shapes[] = {{1, 1, 1},    {5, 7, 3},      {16, 64, 12},   {17, 3, 13},
+                        {31, 64, 25}, {32, 64, 100},  {33, 2, 8},     {64, 32, 37},
+                        {100, 9, 4},  {384, 128, 16}, {48, 0, 5},     {7, 200, 1},
+                        {24, 5, 10},  {40, 3, 2},     {40, 3000, 10}, {33, 2000, 60}};
 
 namespace rk = nn::register_kernel;
 

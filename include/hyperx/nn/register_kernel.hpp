@@ -28,10 +28,12 @@
 // values) does not have this property.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <cstdlib>
 #include <string_view>
+#include <vector>
 
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/types.hpp"
@@ -168,17 +170,29 @@ HYPERX_AVX2 inline void store(float* x, __m256i last, __m256 v) {
     _mm256_maskstore_ps(x, last, v);
 }
 
+/// What a tile does with C: set it to the chain, add the chain to it (gemm_add), or resume the
+/// chain from the partial sums it holds (the next block of a deep product's depth).
+enum class Mode { set, add, resume };
+
 /// One tile: V (1 or 2) vectors of 8 rows by NR columns of C. The last vector holds the rows
 /// of `last` (rows_mask); Full says it holds all 8 and needs no mask. Pointers as in the
 /// AVX-512 tile. At NR = 6 the 12 accumulators, A's two vectors and the broadcast take 15
 /// registers, the mask of a masked tile the 16th.
-template <int V, int NR, bool Accumulate, bool Full>
+template <int V, int NR, Mode M, bool Full>
 HYPERX_AVX2 inline void tile(const float* a, Index lda, View b, float* c, Index ldc, Index k,
                              __m256i last) {
   static_assert(V == 1 || V == 2);
   __m256 c0[NR], c1[NR];
 #pragma GCC unroll 8
-  for (int j = 0; j < NR; ++j) c0[j] = c1[j] = _mm256_setzero_ps();
+  for (int j = 0; j < NR; ++j) {
+    if constexpr (M == Mode::resume) {
+      // A register holds a float exactly, so the chain goes on as if it had never left it.
+      c0[j] = V == 2 ? _mm256_loadu_ps(c + j * ldc) : load<Full>(c + j * ldc, last);
+      if constexpr (V == 2) c1[j] = load<Full>(c + j * ldc + 8, last);
+    } else {
+      c0[j] = c1[j] = _mm256_setzero_ps();
+    }
+  }
   const float* bp = b.data;
   const Index bs = b.col_stride;
   for (Index p = 0; p < k; ++p, a += lda, bp += b.row_stride) {
@@ -202,7 +216,7 @@ HYPERX_AVX2 inline void tile(const float* a, Index lda, View b, float* c, Index 
     float* cj = c + j * ldc;
     if constexpr (V == 2) {
       __m256 o0 = c0[j], o1 = c1[j];
-      if constexpr (Accumulate) {
+      if constexpr (M == Mode::add) {
         o0 = _mm256_add_ps(_mm256_loadu_ps(cj), o0);
         o1 = _mm256_add_ps(load<Full>(cj + 8, last), o1);
       }
@@ -210,38 +224,84 @@ HYPERX_AVX2 inline void tile(const float* a, Index lda, View b, float* c, Index 
       store<Full>(cj + 8, last, o1);
     } else {
       __m256 o0 = c0[j];
-      if constexpr (Accumulate) o0 = _mm256_add_ps(load<Full>(cj, last), o0);
+      if constexpr (M == Mode::add) o0 = _mm256_add_ps(load<Full>(cj, last), o0);
       store<Full>(cj, last, o0);
     }
   }
 }
 
 /// The tiles of NR columns j0, j0 + NR, ... below n_end, over every block of 16 rows.
-template <int NR, bool Accumulate>
+template <int NR, Mode M>
 HYPERX_AVX2 inline Index column_tiles(Index m, Index j0, Index n_end, Index k, const float* a,
                                       Index lda, View b, float* c, Index ldc) {
   for (; j0 + NR <= n_end; j0 += NR) {
     const View bj{b.data + j0 * b.col_stride, b.row_stride, b.col_stride};
     float* cj = c + j0 * ldc;
     Index i = 0;
-    for (; i + 16 <= m; i += 16)
-      tile<2, NR, Accumulate, true>(a + i, lda, bj, cj + i, ldc, k, rows_mask(8));
+    for (; i + 16 <= m; i += 16) tile<2, NR, M, true>(a + i, lda, bj, cj + i, ldc, k, rows_mask(8));
     const Index rest = m - i;
     if (rest > 8)
-      tile<2, NR, Accumulate, false>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest - 8));
+      tile<2, NR, M, false>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest - 8));
     else if (rest > 0)
-      tile<1, NR, Accumulate, false>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest));
+      tile<1, NR, M, false>(a + i, lda, bj, cj + i, ldc, k, rows_mask(rest));
   }
   return j0;
+}
+
+/// Every tile of C over the depth k.
+template <Mode M>
+HYPERX_AVX2 void tiles(Index m, Index n, Index k, const float* a, Index lda, View b, float* c,
+                       Index ldc) {
+  Index j = column_tiles<6, M>(m, 0, n, k, a, lda, b, c, ldc);
+  j = column_tiles<4, M>(m, j, n, k, a, lda, b, c, ldc);
+  j = column_tiles<2, M>(m, j, n, k, a, lda, b, c, ldc);
+  column_tiles<1, M>(m, j, n, k, a, lda, b, c, ldc);
+}
+
+/// The depth of one block of a deep product: A's and B's share of it, (m + n) x block floats,
+/// take 256 KB, which stays in a core's L2 cache while every tile reads it.
+inline Index depth_block(Index m, Index n) {
+  return std::max<Index>(128, (Index(1) << 16) / (m + n));
+}
+
+/// The partial sums of a deep gemm_add, one buffer per thread, kept between products.
+inline std::vector<float>& partial_sums() {
+  thread_local std::vector<float> sums;
+  return sums;
 }
 
 template <bool Accumulate>
 HYPERX_AVX2 void product(Index m, Index n, Index k, const float* a, Index lda, View b, float* c,
                          Index ldc) {
-  Index j = column_tiles<6, Accumulate>(m, 0, n, k, a, lda, b, c, ldc);
-  j = column_tiles<4, Accumulate>(m, j, n, k, a, lda, b, c, ldc);
-  j = column_tiles<2, Accumulate>(m, j, n, k, a, lda, b, c, ldc);
-  column_tiles<1, Accumulate>(m, j, n, k, a, lda, b, c, ldc);
+  const Index block = depth_block(m, n);
+  if (k <= 2 * block) {
+    tiles<Accumulate ? Mode::add : Mode::set>(m, n, k, a, lda, b, c, ldc);
+    return;
+  }
+  // A deep product (a weight gradient, whose depth is the batch: 32 x 64 x 10,100 for a
+  // decoder layer's shard) goes through its depth in blocks, each tile resuming its chain from
+  // the partial sums, so that the tiles (22 of 16 x 6 there) read their operands from the cache
+  // rather than from memory. The chains, and so the bits, are those of one pass.
+  float* sums = c;
+  Index ld = ldc;
+  if constexpr (Accumulate) {
+    std::vector<float>& buffer = partial_sums();
+    if (buffer.size() < std::size_t(m * n)) buffer.resize(std::size_t(m * n));
+    sums = buffer.data();
+    ld = m;
+  }
+  for (Index p = 0; p < k; p += block) {
+    const Index depth = std::min(block, k - p);
+    const View bp{b.data + p * b.row_stride, b.row_stride, b.col_stride};
+    if (p == 0)
+      tiles<Mode::set>(m, n, depth, a, lda, bp, sums, ld);
+    else
+      tiles<Mode::resume>(m, n, depth, a + p * lda, lda, bp, sums, ld);
+  }
+  // C + chain, as Mode::add rounds it.
+  if constexpr (Accumulate)
+    for (Index j = 0; j < n; ++j)
+      for (Index i = 0; i < m; ++i) c[i + j * ldc] += sums[i + j * m];
 }
 
 #undef HYPERX_AVX2
