@@ -62,17 +62,21 @@ void bm_gemm(benchmark::State& state, Index m, Index k, Index n) {
 
 // The same through nn::gemm (a register kernel on a CPU with AVX2 and FMA or AVX-512, else
 // Eigen's product with kept buffers), in the three forms of a layer: Y = W X, dW = dY X^T
-// (transposed right operand, the depth is the batch) and dX = W^T dY (transposed left operand).
-enum class Form { forward, weight_grad, input_grad };
+// (transposed right operand, the depth is the batch) and dX = W^T dY (transposed left operand);
+// and dW += dY X^T (nn::gemm_add), as the backward passes accumulate their weight gradients.
+enum class Form { forward, weight_grad, input_grad, weight_grad_add };
 
 void bm_nn_gemm(benchmark::State& state, Form form, Index m, Index k, Index n) {
   const Mat w = Mat::Random(m, k), x = Mat::Random(k, n), dy = Mat::Random(m, n);
   Mat out;
+  if (form == Form::weight_grad_add) out = Mat::Zero(m, k);
   for (auto _ : state) {
     if (form == Form::forward)
       hyperx::nn::gemm(out, w, x);
     else if (form == Form::weight_grad)
       hyperx::nn::gemm(out, dy, x.transpose());
+    else if (form == Form::weight_grad_add)
+      hyperx::nn::gemm_add(out, dy, x.transpose());
     else
       hyperx::nn::gemm(out, w.transpose(), dy);
     benchmark::DoNotOptimize(out.data());
@@ -226,6 +230,20 @@ void register_all() {
        {std::pair{"weight_grad", Form::weight_grad}, std::pair{"input_grad", Form::input_grad}}) {
     const std::string name = std::string("BM_NnGemm/grid_shard_") + what + "_32x64x10100";
     benchmark::RegisterBenchmark(name.c_str(), bm_nn_gemm, form, Index(32), Index(64), Index(10100))
+        ->UseRealTime()
+        ->Unit(benchmark::kMicrosecond);
+  }
+  // The accumulated weight gradients: the decoder layer's over its shard, and the GRU's two
+  // over a VAE batch (the gate gradients, 3 x 128 rows, against the inputs and the previous
+  // hidden states over 100 steps x 15 trajectories).
+  const Shape accumulated[] = {{"grid_shard", 32, 64, 10100},
+                               {"gru_input", 3 * kGruHidden, kGruInput, kSteps * kVaeBatch},
+                               {"gru_recurrent", 3 * kGruHidden, kGruHidden, kSteps * kVaeBatch}};
+  for (const Shape& s : accumulated) {
+    const std::string name = std::string("BM_NnGemm/") + s.what + "_weight_grad_add_" +
+                             std::to_string(s.m) + "x" + std::to_string(s.k) + "x" +
+                             std::to_string(s.n);
+    benchmark::RegisterBenchmark(name.c_str(), bm_nn_gemm, Form::weight_grad_add, s.m, s.k, s.n)
         ->UseRealTime()
         ->Unit(benchmark::kMicrosecond);
   }
