@@ -6,9 +6,11 @@
 // (Eigen's) copies panels of both operands into packed buffers before its kernel runs; at
 // these shapes the copies cost as much as the arithmetic. Here a tile of C lives in vector
 // registers for the whole depth: with AVX-512, 32 rows by up to 12 columns in 24 of the 32
-// registers; with AVX2, 16 rows by up to 6 columns in 12 of the 16. Each step p loads A's
-// column p (two vectors, contiguous in a column-major A) and broadcasts B(p, j) for the tile's
-// columns, one fused multiply-add per register:
+// registers; with AVX2, 16 rows by up to 6 columns in 12 of the 16 (a deep product, such as a
+// weight gradient over a batch, goes through its depth in blocks that stay in the L2 cache, each
+// tile storing its partial sums and resuming from them). Each step p loads A's column p (two
+// vectors, contiguous in a column-major A) and broadcasts B(p, j) for the tile's columns, one
+// fused multiply-add per register:
 //
 //   C(i, j) = sum_{p = 0}^{k-1} A(i, p) B(p, j),   accumulated in the order p = 0, 1, ..., k-1
 //
