@@ -154,6 +154,22 @@ TEST(Products, StridedOperandsAreTheChainToo) {
   });
 }
 
+// The kernel's own entry point with an empty result and a deep product (nn::gemm returns before
+// it for an empty destination): nothing is written, nothing divided by the empty shape.
+TEST(Products, TheKernelWritesNothingForAnEmptyResult) {
+  with_each_kernel([] {
+    const Matrix<float> a = Matrix<float>::Random(3, 5000), b = Matrix<float>::Random(5000, 2);
+    float guard[4] = {1, 2, 3, 4};
+    const rk::View bv{b.data(), 1, b.outerStride()};
+    for (const bool accumulate : {false, true}) {
+      rk::product(0, 0, 5000, a.data(), 3, bv, guard, 1, accumulate);
+      rk::product(0, 2, 5000, a.data(), 3, bv, guard, 1, accumulate);
+      rk::product(3, 0, 5000, a.data(), 3, bv, guard, 3, accumulate);
+    }
+    EXPECT_EQ(guard[0] + guard[1] + guard[2] + guard[3], 10);
+  });
+}
+
 // An expression operand (not stored) is evaluated by Eigen's path; mismatched shapes are
 // refused with a message naming them, before anything is read or written.
 TEST(Products, ExpressionsAreEvaluatedAndMismatchedShapesRefused) {

@@ -261,9 +261,10 @@ HYPERX_AVX2 void tiles(Index m, Index n, Index k, const float* a, Index lda, Vie
 }
 
 /// The depth of one block of a deep product: A's and B's share of it, (m + n) x block floats,
-/// take 256 KB, which stays in a core's L2 cache while every tile reads it.
+/// take 256 KB, which stays in a core's L2 cache while every tile reads it. (An empty C, m + n
+/// = 0 included, has no tiles and takes any block.)
 inline Index depth_block(Index m, Index n) {
-  return std::max<Index>(128, (Index(1) << 16) / (m + n));
+  return std::max<Index>(128, (Index(1) << 16) / std::max<Index>(1, m + n));
 }
 
 /// The partial sums of a deep gemm_add, one buffer per thread, kept between products.
