@@ -21,12 +21,15 @@ struct Shape {
 };
 
 // Shapes that meet every remainder of the kernels' tiles: rows by 32, 16, 8 and masked; columns
-// by 12, 8, 6, 4, 2 and 1; an empty depth; depths the AVX2 kernel takes in blocks (three of
-// them, the last one shorter).
-const Shape shapes[] = {{1, 1, 1},    {5, 7, 3},      {16, 64, 12},   {17, 3, 13},
-                        {31, 64, 25}, {32, 64, 100},  {33, 2, 8},     {64, 32, 37},
-                        {100, 9, 4},  {384, 128, 16}, {48, 0, 5},     {7, 200, 1},
-                        {24, 5, 10},  {40, 3, 2},     {40, 3000, 10}, {33, 2000, 60}};
+// by 12, 8, 6, 4, 2 and 1; an empty depth. The last five are deep enough for the AVX2 kernel to
+// take their depth in blocks (three or more, the last one shorter), with masked tiles of one and
+// two vectors, columns by 6, 4, 2 and 1, and (the last) a right operand of one strided column
+// deep enough too.
+const Shape shapes[] = {{1, 1, 1},      {5, 7, 3},      {16, 64, 12},   {17, 3, 13},
+                        {31, 64, 25},   {32, 64, 100},  {33, 2, 8},     {64, 32, 37},
+                        {100, 9, 4},    {384, 128, 16}, {48, 0, 5},     {7, 200, 1},
+                        {24, 5, 10},    {40, 3, 2},     {40, 3000, 10}, {33, 2000, 60},
+                        {45, 3000, 11}, {29, 4000, 9},  {100, 3000, 4}};
 
 namespace rk = nn::register_kernel;
 
@@ -95,6 +98,8 @@ TEST(Products, EveryEntryIsTheChainOfFusedMultiplyAdds) {
       EXPECT_EQ(got, want_add);
       // Into a block of a wider matrix (a leading dimension other than the rows).
       Matrix<float> wide = Matrix<float>::Zero(s.m + 5, s.n + 3);
+      nn::gemm(wide.block(2, 3, s.m, s.n), a, bt.transpose());
+      EXPECT_EQ(Matrix<float>(wide.block(2, 3, s.m, s.n)), want);
       wide.block(2, 3, s.m, s.n) = c0;
       nn::gemm_add(wide.block(2, 3, s.m, s.n), at.transpose(), b);
       EXPECT_EQ(Matrix<float>(wide.block(2, 3, s.m, s.n)), want_add);
@@ -154,17 +159,33 @@ TEST(Products, StridedOperandsAreTheChainToo) {
   });
 }
 
+#if HYPERX_HAS_REGISTER_KERNEL
+// The shapes meant to reach the AVX2 kernel's blocks do: the last five of `shapes`, the last one
+// with a right operand of one column as well, and the empty results below.
+TEST(Products, TheDeepShapesReachTheBlocks) {
+  const auto blocked = [](Index m, Index k, Index n) {
+    return k > 2 * rk::detail::avx2::depth_block(m, n);
+  };
+  int deep = 0;
+  for (const Shape& s : shapes) deep += blocked(s.m, s.k, s.n) ? 1 : 0;
+  EXPECT_EQ(deep, 5);
+  EXPECT_TRUE(blocked(100, 3000, 1));
+  EXPECT_TRUE(blocked(0, 5000, 64));
+  EXPECT_TRUE(blocked(64, 5000, 0));
+}
+#endif
+
 // The kernel's own entry point with an empty result and a deep product (nn::gemm returns before
 // it for an empty destination): nothing is written, nothing divided by the empty shape.
 TEST(Products, TheKernelWritesNothingForAnEmptyResult) {
   with_each_kernel([] {
-    const Matrix<float> a = Matrix<float>::Random(3, 5000), b = Matrix<float>::Random(5000, 2);
+    const Matrix<float> a = Matrix<float>::Random(64, 5000), b = Matrix<float>::Random(5000, 64);
     float guard[4] = {1, 2, 3, 4};
     const rk::View bv{b.data(), 1, b.outerStride()};
     for (const bool accumulate : {false, true}) {
-      rk::product(0, 0, 5000, a.data(), 3, bv, guard, 1, accumulate);
-      rk::product(0, 2, 5000, a.data(), 3, bv, guard, 1, accumulate);
-      rk::product(3, 0, 5000, a.data(), 3, bv, guard, 3, accumulate);
+      rk::product(0, 0, 5000, a.data(), 64, bv, guard, 1, accumulate);
+      rk::product(0, 64, 5000, a.data(), 64, bv, guard, 1, accumulate);   // in blocks
+      rk::product(64, 0, 5000, a.data(), 64, bv, guard, 64, accumulate);  // in blocks
     }
     EXPECT_EQ(guard[0] + guard[1] + guard[2] + guard[3], 10);
   });
