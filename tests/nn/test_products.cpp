@@ -164,7 +164,7 @@ TEST(Products, StridedOperandsAreTheChainToo) {
 // with a right operand of one column as well, and the empty results below.
 TEST(Products, TheDeepShapesReachTheBlocks) {
   const auto blocked = [](Index m, Index k, Index n) {
-    return k > 2 * rk::detail::avx2::depth_block(m, n);
+    return rk::detail::avx2::in_blocks(m, n, k);
   };
   int deep = 0;
   for (const Shape& s : shapes) deep += blocked(s.m, s.k, s.n) ? 1 : 0;
@@ -172,6 +172,14 @@ TEST(Products, TheDeepShapesReachTheBlocks) {
   EXPECT_TRUE(blocked(100, 3000, 1));
   EXPECT_TRUE(blocked(0, 5000, 64));
   EXPECT_TRUE(blocked(64, 5000, 0));
+  // Only a gemm_add in blocks asks nn::gemm for scratch: its m x n partial sums.
+  if (rk::supported(rk::Isa::avx2)) {
+    KeepChoice keep;
+    rk::choose(rk::Isa::avx2);
+    EXPECT_EQ(rk::scratch_size(40, 10, 3000, true), 400);
+    EXPECT_EQ(rk::scratch_size(40, 10, 3000, false), 0);
+    EXPECT_EQ(rk::scratch_size(40, 10, 100, true), 0);
+  }
 }
 #endif
 
@@ -183,9 +191,11 @@ TEST(Products, TheKernelWritesNothingForAnEmptyResult) {
     float guard[4] = {1, 2, 3, 4};
     const rk::View bv{b.data(), 1, b.outerStride()};
     for (const bool accumulate : {false, true}) {
-      rk::product(0, 0, 5000, a.data(), 64, bv, guard, 1, accumulate);
-      rk::product(0, 64, 5000, a.data(), 64, bv, guard, 1, accumulate);   // in blocks
-      rk::product(64, 0, 5000, a.data(), 64, bv, guard, 64, accumulate);  // in blocks
+      rk::product(0, 0, 5000, a.data(), 64, bv, guard, 1, accumulate, nullptr);
+      rk::product(0, 64, 5000, a.data(), 64, bv, guard, 1, accumulate, nullptr);   // in blocks
+      rk::product(64, 0, 5000, a.data(), 64, bv, guard, 64, accumulate, nullptr);  // in blocks
+      EXPECT_EQ(rk::scratch_size(0, 64, 5000, accumulate), 0);
+      EXPECT_EQ(rk::scratch_size(64, 0, 5000, accumulate), 0);
     }
     EXPECT_EQ(guard[0] + guard[1] + guard[2] + guard[3], 10);
   });

@@ -39,13 +39,15 @@ class PackingBuffers {
   Scalar* rhs(Index n) { return grow(rhs_, n); }
   /// For the register kernel's transposed left operands.
   Scalar* transposed(Index n) { return grow(transposed_, n); }
+  /// For the register kernel's scratch (register_kernel::scratch_size).
+  Scalar* scratch(Index n) { return grow(scratch_, n); }
 
  private:
   static Scalar* grow(Vector<Scalar>& v, Index n) {
     if (v.size() < n) v.resize(n);
     return v.data();
   }
-  Vector<Scalar> lhs_, rhs_, transposed_;
+  Vector<Scalar> lhs_, rhs_, transposed_, scratch_;
 };
 
 template <class Scalar>
@@ -152,7 +154,10 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
         bool(R::Flags & RowMajorBit)
             ? register_kernel::View{rhs.data(), rhs.outerStride(), rhs.innerStride()}
             : register_kernel::View{rhs.data(), rhs.innerStride(), rhs.outerStride()};
-    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate);
+    float* scratch =
+        thread_buffers<float>().scratch(register_kernel::scratch_size(m, n, k, accumulate));
+    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate,
+                             scratch);
     return true;
   }
 }

@@ -35,7 +35,6 @@
 #include <cstdint>
 #include <cstdlib>
 #include <string_view>
-#include <vector>
 
 #include "hyperx/core/error.hpp"
 #include "hyperx/core/types.hpp"
@@ -267,17 +266,15 @@ inline Index depth_block(Index m, Index n) {
   return std::max<Index>(128, (Index(1) << 16) / std::max<Index>(1, m + n));
 }
 
-/// The partial sums of a deep gemm_add, one buffer per thread, kept between products.
-inline std::vector<float>& partial_sums() {
-  thread_local std::vector<float> sums;
-  return sums;
-}
+/// Whether a product goes through its depth in blocks: when it is deeper than two.
+inline bool in_blocks(Index m, Index n, Index k) { return k > 2 * depth_block(m, n); }
 
+/// `scratch` holds the partial sums of a deep gemm_add (m x n floats, see scratch_size()).
 template <bool Accumulate>
 HYPERX_AVX2 void product(Index m, Index n, Index k, const float* a, Index lda, View b, float* c,
-                         Index ldc) {
+                         Index ldc, float* scratch) {
   const Index block = depth_block(m, n);
-  if (k <= 2 * block) {
+  if (!in_blocks(m, n, k)) {
     tiles<Accumulate ? Mode::add : Mode::set>(m, n, k, a, lda, b, c, ldc);
     return;
   }
@@ -288,9 +285,7 @@ HYPERX_AVX2 void product(Index m, Index n, Index k, const float* a, Index lda, V
   float* sums = c;
   Index ld = ldc;
   if constexpr (Accumulate) {
-    std::vector<float>& buffer = partial_sums();
-    if (buffer.size() < std::size_t(m * n)) buffer.resize(std::size_t(m * n));
-    sums = buffer.data();
+    sums = scratch;
     ld = m;
   }
   for (Index p = 0; p < k; p += block) {
@@ -400,12 +395,24 @@ inline void choose(Isa isa) {
 /// Whether nn::gemm runs a register kernel (rather than Eigen's product).
 inline bool available() { return chosen() != Isa::none; }
 
+/// The floats of scratch the chosen kernel needs for C (+)= A B of these sizes: the partial
+/// sums of a gemm_add the AVX2 kernel takes in blocks (m x n), else none. The caller keeps the
+/// storage (nn::gemm: in each thread's buffers), so the kernel allocates nothing.
+inline Index scratch_size([[maybe_unused]] Index m, [[maybe_unused]] Index n,
+                          [[maybe_unused]] Index k, [[maybe_unused]] bool accumulate) {
+#if HYPERX_HAS_REGISTER_KERNEL
+  if (chosen() == Isa::avx2 && accumulate && detail::avx2::in_blocks(m, n, k)) return m * n;
+#endif
+  return 0;
+}
+
 /// C = A B (accumulate = false) or C += A B (true) with the chosen kernel: A is m x k
-/// column-major (leading dimension lda), B a k x n View, C m x n column-major (ldc). Only where
-/// available().
+/// column-major (leading dimension lda), B a k x n View, C m x n column-major (ldc), and
+/// `scratch` at least scratch_size(m, n, k, accumulate) floats (null where that is 0). Only
+/// where available().
 inline void product(Index m, Index n, Index k, [[maybe_unused]] const float* a,
                     [[maybe_unused]] Index lda, [[maybe_unused]] View b, float* c, Index ldc,
-                    bool accumulate) {
+                    bool accumulate, [[maybe_unused]] float* scratch) {
   if (k == 0) {
     // The empty chain: +0 in every entry, C + (+0) when accumulating. A's storage may be null
     // then, and the tiles' pointer arithmetic (a + i) is not run on it.
@@ -423,9 +430,9 @@ inline void product(Index m, Index n, Index k, [[maybe_unused]] const float* a,
       return;
     case Isa::avx2:
       if (accumulate)
-        detail::avx2::product<true>(m, n, k, a, lda, b, c, ldc);
+        detail::avx2::product<true>(m, n, k, a, lda, b, c, ldc, scratch);
       else
-        detail::avx2::product<false>(m, n, k, a, lda, b, c, ldc);
+        detail::avx2::product<false>(m, n, k, a, lda, b, c, ldc, scratch);
       return;
     case Isa::none: break;
   }
