@@ -2,9 +2,11 @@
 # Treasure Mountain at the paper's protocol (HyperX, Zintgraf et al. 2021, Fig. 3 and 4):
 # 8e7 frames per run; HyperX and VariBAD 10 seeds each (the paper's count), HyperX also with the
 # authors' file's rew_loss_coeff 0.01 (the seed's table: 1.0), and the three ablations (hyper-state
-# bonus only, error bonus only, VariBAD + state novelty) 5 seeds each. 45 runs of about an hour
-# on one core of the 2-core project machine, two at a time (19,500-23,000 frames/s each), about
-# 45 core-hours in all. tools/strategy_count.py counts the seeds that climb first.
+# bonus only, error bonus only, VariBAD + state novelty) 5 seeds each: 45 runs; then the
+# baselines of Fig. 8B, RL2 and Humplik et al., 3 seeds each: 6 more. A run takes about an hour on
+# one core of a 2-core machine with AVX-512, two at a time (19,500-23,000 frames/s each), and
+# about 2.6-3.3 hours on one with AVX2 only. tools/strategy_count.py counts the seeds that climb
+# first.
 #
 # The runs live in $ROOT/<env>_<method>[_<key><value>]_s<seed>/ and are resumable: a stopped
 # run continues bit-exactly from its last checkpoint (the preset's save_interval, at least every
@@ -29,6 +31,10 @@ runs() {
       echo "treasure_mountain hyperx_error_only $FRAMES $s"
       echo "treasure_mountain varibad_state_novelty $FRAMES $s"
     fi
+  done
+  for s in 1 2 3; do
+    echo "treasure_mountain rl2 $FRAMES $s"
+    echo "treasure_mountain humplik $FRAMES $s"
   done
 }
 
