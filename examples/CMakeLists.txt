@@ -41,6 +41,19 @@ add_library(hyperx_trainers STATIC
   train_point_robot.cpp
   run_files.cpp)
 target_include_directories(hyperx_trainers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The commit the programs are built from, recorded in every run's config.json ("build"):
+# cmake/build_commit.cmake writes it at every build (and once now, so that the file exists),
+# into a source of its own that no unity build takes in, so a new commit recompiles only it.
+set(HYPERX_BUILD_COMMIT_SOURCE ${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp)
+set(HYPERX_BUILD_COMMIT_COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+  -DOUTPUT=${HYPERX_BUILD_COMMIT_SOURCE} -P ${PROJECT_SOURCE_DIR}/cmake/build_commit.cmake)
+execute_process(COMMAND ${HYPERX_BUILD_COMMIT_COMMAND})
+add_custom_target(hyperx_build_commit COMMAND ${HYPERX_BUILD_COMMIT_COMMAND}
+  BYPRODUCTS ${HYPERX_BUILD_COMMIT_SOURCE} VERBATIM)
+set_source_files_properties(${HYPERX_BUILD_COMMIT_SOURCE} PROPERTIES GENERATED ON
+  SKIP_UNITY_BUILD_INCLUSION ON)
+target_sources(hyperx_trainers PRIVATE ${HYPERX_BUILD_COMMIT_SOURCE})
+add_dependencies(hyperx_trainers hyperx_build_commit)
 # The drivers share the callbacks, the run files and the command line: one translation unit.
 set_target_properties(hyperx_trainers PROPERTIES UNITY_BUILD ${HYPERX_UNITY_BUILD})
 # Every method on the navigation tasks comes compiled from hyperx::agents.
@@ -101,7 +114,8 @@ if(HYPERX_BUILD_TESTS)
   unset(CMAKE_REQUIRED_FLAGS)
   unset(CMAKE_REQUIRED_LINK_OPTIONS)
   add_executable(hyperx_fuzz_loaders ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_loaders.cpp
-    run_files.cpp)
+    run_files.cpp ${HYPERX_BUILD_COMMIT_SOURCE})
+  add_dependencies(hyperx_fuzz_loaders hyperx_build_commit)
   target_include_directories(hyperx_fuzz_loaders PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(hyperx_fuzz_loaders PRIVATE hyperx::hyperx hyperx_project_options
     nlohmann_json::nlohmann_json)

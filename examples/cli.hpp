@@ -126,8 +126,12 @@ void apply_json_config(train::AgentConfig& c, const std::filesystem::path& file)
 /// Reads `dir`/config.json; throws hyperx::Error when it is missing, malformed or incomplete.
 RunInfo read_run(const std::filesystem::path& dir);
 
-/// Writes `dir`/config.json for a new run (the machine, the time, the configuration
-/// `config_json`, which is train::to_json of the agent's configuration).
+/// The commit the programs are built from (12 hex digits, "-dirty" when the tree had changes),
+/// or "unknown" when built outside a git checkout; written by cmake/build_commit.cmake.
+extern const char* const build_commit;
+
+/// Writes `dir`/config.json for a new run (the build and the machine, the time, the
+/// configuration `config_json`, which is train::to_json of the agent's configuration).
 void write_run(const Options& o, const std::string& config_json);
 
 /// The kernel a resumed run was trained with, and a line for the log ("" when the products

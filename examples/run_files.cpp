@@ -51,6 +51,33 @@ std::string cpu_model() {
   return "";
 }
 
+/// The CPU's kind, "family F model M" from /proc/cpuinfo (the model name of a virtual machine
+/// often leaves it out), or "" where that is not readable.
+std::string cpu_kind() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, family, model;
+  while (std::getline(in, line) && (family.empty() || model.empty())) {
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const std::string key = train::field_text::trim(line.substr(0, colon));
+    if (key == "cpu family") family = train::field_text::trim(line.substr(colon + 1));
+    if (key == "model") model = train::field_text::trim(line.substr(colon + 1));
+  }
+  return family.empty() || model.empty() ? "" : "family " + family + " model " + model;
+}
+
+/// The x86 vector extensions that decide which kernels and widths the products run with (none
+/// listed on other CPUs).
+json cpu_features() {
+  json features = json::array();
+#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+  if (__builtin_cpu_supports("avx512f")) features.push_back("avx512f");
+  if (__builtin_cpu_supports("avx2")) features.push_back("avx2");
+  if (__builtin_cpu_supports("fma")) features.push_back("fma");
+#endif
+  return features;
+}
+
 json parse_file(const fs::path& file) {
   std::ifstream in(file);
   detail::require(bool(in), "cannot read '", file.string(), "'");
@@ -169,8 +196,11 @@ void write_run(const Options& o, const std::string& config_json) {
   j["keep"] = o.keep;
   j["tensorboard"] = o.tensorboard;
   j["library_version"] = hyperx::version_string;
+  j["build"] = build_commit;
   j["compiler"] = compiler();
   j["cpu"] = cpu_model();
+  j["cpu_kind"] = cpu_kind();
+  j["cpu_features"] = cpu_features();
   j["cores"] = std::thread::hardware_concurrency();
   // The products' bits depend on it: a run is reproduced by the same build on the same kernel.
   j["register_kernel"] = hyperx::nn::register_kernel::name(hyperx::nn::register_kernel::chosen());

@@ -238,9 +238,19 @@ kill_resume)
   grep -q "<polyline" "$A/rollouts/task0.svg" || fail "rollouts/task0.svg has no path"
   for key in '"env": "treasure_mountain"' '"method": "hyperx"' '"seed": 3' '"library_version"' \
     '"compiler"' '"cores"' '"started"' '"register_kernel": "none"' '"latent_dim": 3' \
-    '"num_frames": 8000'; do
+    '"num_frames": 8000' '"cpu_kind"' '"cpu_features"'; do
     grep -q "$key" "$A/config.json" || fail "config.json lacks $key"
   done
+  # The build: a commit of this source tree when it is a git checkout (the programs may be older
+  # than its HEAD), else "unknown".
+  build=$(sed -n 's/^ *"build": "\([^"]*\)",*$/\1/p' "$A/config.json")
+  [[ $build =~ ^([0-9a-f]{12}(-dirty)?|unknown)$ ]] ||
+    fail "config.json's build '$build' is neither a commit nor unknown"
+  tree=$(dirname "$0")/../..
+  if git -C "$tree" rev-parse HEAD >/dev/null 2>&1; then
+    git -C "$tree" cat-file -e "${build%-dirty}^{commit}" 2>/dev/null ||
+      fail "config.json's build '$build' is not a commit of the source tree $tree"
+  fi
   grep -q '"resumed"' "$B/config.json" || fail "config.json of B does not record the resume"
   grep -q '"register_kernel_changes"' "$B/config.json" && fail "config.json of B records a kernel change"
   ls "$A"/rollouts/*.tmp "$A"/*.tmp 2>/dev/null && fail "temporary files left behind"
