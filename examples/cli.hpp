@@ -126,8 +126,9 @@ void apply_json_config(train::AgentConfig& c, const std::filesystem::path& file)
 /// Reads `dir`/config.json; throws hyperx::Error when it is missing, malformed or incomplete.
 RunInfo read_run(const std::filesystem::path& dir);
 
-/// The commit the programs are built from (12 hex digits, "-dirty" when the tree had changes),
-/// or "unknown" when built outside a git checkout; written by cmake/build_commit.cmake.
+/// The commit the programs are built from (12 or more hex digits, "-dirty" when tracked files
+/// had changes), or "unknown" when built outside a git checkout; written by
+/// cmake/build_commit.cmake.
 extern const char* const build_commit;
 
 /// Writes `dir`/config.json for a new run (the build and the machine, the time, the
@@ -147,9 +148,10 @@ struct ResumedKernel {
 /// elsewhere). Throws hyperx::Error for a HYPERX_REGISTER_KERNEL the CPU cannot run.
 ResumedKernel resume_register_kernel(const RunInfo& run);
 
-/// Adds the current time to config.json's "resumed" list, and {"time", "from", "to"} to its
-/// "register_kernel_changes" when the products now run another kernel than `trained`, the
-/// run's.
+/// Adds the current time to config.json's "resumed" list; {"time", "from", "to"} to its
+/// "build_changes" when this build is not the one that last trained the run ("build", or the
+/// last change's "to"), and to its "register_kernel_changes" when the products now run another
+/// kernel than `trained`, the run's.
 void note_resumed(const std::filesystem::path& dir, nn::register_kernel::Isa trained);
 
 /// Records in config.json that the run was extended: its "config" becomes `config_json` (the

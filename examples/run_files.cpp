@@ -39,30 +39,22 @@ std::string compiler() {
 #endif
 }
 
-/// The CPU's model name from /proc/cpuinfo, or "" where that is not readable.
-std::string cpu_model() {
+/// The first value of `key` in /proc/cpuinfo (its first processor), or "" where there is none.
+std::string cpuinfo(std::string_view key) {
   std::ifstream in("/proc/cpuinfo");
   std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("model name", 0) == 0) {
-      const auto colon = line.find(':');
-      if (colon != std::string::npos) return train::field_text::trim(line.substr(colon + 1));
-    }
+  while (std::getline(in, line)) {
+    const auto colon = line.find(':');
+    if (colon != std::string::npos && train::field_text::trim(line.substr(0, colon)) == key)
+      return train::field_text::trim(line.substr(colon + 1));
+  }
   return "";
 }
 
-/// The CPU's kind, "family F model M" from /proc/cpuinfo (the model name of a virtual machine
-/// often leaves it out), or "" where that is not readable.
+/// The CPU's kind, "family F model M" (the model name of a virtual machine often leaves it
+/// out), or "" where /proc/cpuinfo does not say.
 std::string cpu_kind() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line, family, model;
-  while (std::getline(in, line) && (family.empty() || model.empty())) {
-    const auto colon = line.find(':');
-    if (colon == std::string::npos) continue;
-    const std::string key = train::field_text::trim(line.substr(0, colon));
-    if (key == "cpu family") family = train::field_text::trim(line.substr(colon + 1));
-    if (key == "model") model = train::field_text::trim(line.substr(colon + 1));
-  }
+  const std::string family = cpuinfo("cpu family"), model = cpuinfo("model");
   return family.empty() || model.empty() ? "" : "family " + family + " model " + model;
 }
 
@@ -198,7 +190,7 @@ void write_run(const Options& o, const std::string& config_json) {
   j["library_version"] = hyperx::version_string;
   j["build"] = build_commit;
   j["compiler"] = compiler();
-  j["cpu"] = cpu_model();
+  j["cpu"] = cpuinfo("model name");
   j["cpu_kind"] = cpu_kind();
   j["cpu_features"] = cpu_features();
   j["cores"] = std::thread::hardware_concurrency();
@@ -243,6 +235,18 @@ void note_resumed(const fs::path& dir, nn::register_kernel::Isa trained) {
   if (!j.contains("resumed") || !j["resumed"].is_array()) j["resumed"] = json::array();
   const std::string now = utc_now();
   j["resumed"].push_back(now);
+  // The build that resumes it, where it is not the one that last trained it ("unrecorded" for a
+  // run from a build before the entry): the bits depend on the build.
+  std::string last =
+      j.contains("build") && j["build"].is_string() ? j["build"].get<std::string>() : "unrecorded";
+  if (j.contains("build_changes") && j["build_changes"].is_array() && !j["build_changes"].empty() &&
+      j["build_changes"].back().contains("to") && j["build_changes"].back()["to"].is_string())
+    last = j["build_changes"].back()["to"].get<std::string>();
+  if (last != build_commit) {
+    json& changes = j["build_changes"];
+    if (!changes.is_array()) changes = json::array();
+    changes.push_back({{"time", now}, {"from", last}, {"to", build_commit}});
+  }
   const nn::register_kernel::Isa running = nn::register_kernel::chosen();
   if (running != trained) {
     json& changes = j["register_kernel_changes"];

@@ -18,6 +18,9 @@ function(hyperx_cli_test name case)
 endfunction()
 
 hyperx_cli_test(cli_train_kill_resume kill_resume)
+# The source the build wrote its commit into: config.json's "build" must be that.
+set_tests_properties(cli_train_kill_resume PROPERTIES
+  ENVIRONMENT "HYPERX_BUILD_COMMIT_SOURCE=${HYPERX_BUILD_COMMIT_SOURCE}")
 hyperx_cli_test(cli_extend_keep extend_keep)
 hyperx_cli_test(cli_tensorboard tensorboard)
 set_tests_properties(cli_tensorboard PROPERTIES SKIP_RETURN_CODE 77)

@@ -21,6 +21,11 @@ fail() {
   exit 1
 }
 
+# The string value of a top-level key of a config.json as hyperx-train writes it (one key a line).
+json_string() {
+  sed -n "s/^  \"$1\": \"\\([^\"]*\\)\",*\$/\\1/p" "$2"
+}
+
 # A Treasure Mountain run of a few seconds: the preset's structure at test sizes, 40
 # iterations of 200 frames, an evaluation every 2 and a checkpoint every 4.
 TINY=(num_processes=4 policy_num_steps=50 eval_interval=2 save_interval=4 eval_tasks=3
@@ -241,16 +246,25 @@ kill_resume)
     '"num_frames": 8000' '"cpu_kind"' '"cpu_features"'; do
     grep -q "$key" "$A/config.json" || fail "config.json lacks $key"
   done
-  # The build: a commit of this source tree when it is a git checkout (the programs may be older
-  # than its HEAD), else "unknown".
-  build=$(sed -n 's/^ *"build": "\([^"]*\)",*$/\1/p' "$A/config.json")
-  [[ $build =~ ^([0-9a-f]{12}(-dirty)?|unknown)$ ]] ||
+  # The build: the commit the build wrote into its source (HYPERX_BUILD_COMMIT_SOURCE, set by
+  # CTest), which is a commit of this source tree when that is a git checkout.
+  build=$(json_string build "$A/config.json")
+  [[ $build =~ ^([0-9a-f]{12,}(-dirty)?|unknown)$ ]] ||
     fail "config.json's build '$build' is neither a commit nor unknown"
-  tree=$(dirname "$0")/../..
-  if git -C "$tree" rev-parse HEAD >/dev/null 2>&1; then
+  if [[ -n ${HYPERX_BUILD_COMMIT_SOURCE:-} ]]; then
+    made=$(sed -n 's/^const char\* const build_commit = "\(.*\)";$/\1/p' "$HYPERX_BUILD_COMMIT_SOURCE")
+    [[ $build == "$made" ]] || fail "config.json's build '$build' is not the build's '$made'"
+  fi
+  tree=$(cd "$(dirname "$0")/../.." && pwd -P)
+  if [[ $(git -C "$tree" rev-parse --show-toplevel 2>/dev/null) == "$tree" && $build != unknown ]]; then
     git -C "$tree" cat-file -e "${build%-dirty}^{commit}" 2>/dev/null ||
       fail "config.json's build '$build' is not a commit of the source tree $tree"
   fi
+  if grep -q "^cpu family" /proc/cpuinfo 2>/dev/null; then
+    [[ $(json_string cpu_kind "$A/config.json") =~ ^family\ [0-9]+\ model\ [0-9]+$ ]] ||
+      fail "config.json's cpu_kind is not 'family F model M': $(json_string cpu_kind "$A/config.json")"
+  fi
+  grep -q '"build_changes"' "$B/config.json" && fail "config.json of B records a change of build"
   grep -q '"resumed"' "$B/config.json" || fail "config.json of B does not record the resume"
   grep -q '"register_kernel_changes"' "$B/config.json" && fail "config.json of B records a kernel change"
   ls "$A"/rollouts/*.tmp "$A"/*.tmp 2>/dev/null && fail "temporary files left behind"
@@ -292,7 +306,12 @@ kill_resume)
   else
     echo "this CPU has no register kernel: the change of kernel on resume is not exercised"
   fi
+  # C was trained by another build (config.json says so): the resume records the change.
+  sed -i 's/^\( *"build": \)"[^"]*"/\1"000000000000"/' "$C/config.json"
   "$TRAIN" --resume "$C" --threads 1 >"$WORK/C2.log"
+  grep -q '"build_changes"' "$C/config.json" && grep -q '"from": "000000000000"' "$C/config.json" &&
+    grep -q "\"to\": \"$build\"" "$C/config.json" ||
+    fail "C: config.json does not record the change of build: $(cat "$C/config.json")"
   diff <(without_wall_time "$A/metrics.csv") <(without_wall_time "$C/metrics.csv") ||
     fail "metrics.csv of the stopped and resumed run differs"
 

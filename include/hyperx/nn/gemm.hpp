@@ -31,7 +31,8 @@ namespace hyperx::nn {
 
 namespace gemm_detail {
 
-/// Grow-only, aligned storage for the packed panels of one thread's products.
+/// Grow-only, aligned storage for one thread's products: Eigen's packed panels, and the register
+/// kernel's transposed operands and scratch.
 template <class Scalar>
 class PackingBuffers {
  public:

@@ -408,8 +408,8 @@ inline Index scratch_size([[maybe_unused]] Index m, [[maybe_unused]] Index n,
 
 /// C = A B (accumulate = false) or C += A B (true) with the chosen kernel: A is m x k
 /// column-major (leading dimension lda), B a k x n View, C m x n column-major (ldc), and
-/// `scratch` at least scratch_size(m, n, k, accumulate) floats (null where that is 0). Only
-/// where available().
+/// `scratch` at least scratch_size(m, n, k, accumulate) floats, asked under the same choice of
+/// kernel (it may be null where that is 0). Only where available().
 inline void product(Index m, Index n, Index k, [[maybe_unused]] const float* a,
                     [[maybe_unused]] Index lda, [[maybe_unused]] View b, float* c, Index ldc,
                     bool accumulate, [[maybe_unused]] float* scratch) {
