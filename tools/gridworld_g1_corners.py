@@ -21,7 +21,12 @@ from collections import defaultdict
 
 import numpy as np
 
-import hyperx
+try:
+    import hyperx
+except ImportError as error:
+    raise SystemExit(f"gridworld_g1_corners.py: cannot import the hyperx Python module ({error}); "
+                     "put its folder on PYTHONPATH, e.g. PYTHONPATH=build/release/python "
+                     "(docs/python.md)")
 
 # The task vector is (g1x, g1y, g2x, g2y, g3x, g3y); a middle corner is (+-1, +-1).
 SIDE = {-1.0: "left", 1.0: "right"}
@@ -29,9 +34,13 @@ STAGE_REWARD = {"G1": 1.0, "G2": 10.0, "G3": 100.0}
 
 
 def corners(run, tasks, seed):
-    agent = hyperx.load_run(run)
-    if agent.config.get("env_name") not in (None, "gridworld"):
-        raise SystemExit(f"{run}: not a GridWorld run ({agent.config.get('env_name')})")
+    try:
+        agent = hyperx.load_run(run)
+    except hyperx.Error as error:
+        raise SystemExit(f"gridworld_g1_corners.py: {error}")
+    if agent.config.get("env_name") != "gridworld":
+        raise SystemExit(f"gridworld_g1_corners.py: {run} is not a GridWorld run "
+                         f"(env_name {agent.config.get('env_name')!r})")
     report = agent.evaluate(tasks=tasks, seed=seed, record=tasks)
     by_corner = defaultdict(list)
     for record in report.records:
@@ -48,18 +57,19 @@ def main():
     parser.add_argument("--tasks", type=int, default=200, help="fresh tasks (default 200)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the tasks (default 1)")
     args = parser.parse_args()
-    print(f"{args.tasks} fresh tasks (seed {args.seed}) per run, deterministic actions.\n")
-    print("| run | G1's corner (x, y) | tasks | reach G1 | reach G2 | reach G3 | mean return |")
-    print("|---|---|--:|--:|--:|--:|--:|")
+    rows = []  # every run evaluated before anything is printed
     for run in args.runs:
+        name = run.rstrip("/").split("/")[-1]
         for corner, results in sorted(corners(run, args.tasks, args.seed).items()):
             counts = [sum(r[g] for r, _ in results) for g in STAGE_REWARD]
             mean_return = np.mean([ret for _, ret in results])
-            name = run.rstrip("/").split("/")[-1]
-            print(f"| {name} | ({corner[0]:+.0f}, {corner[1]:+.0f}), {SIDE[corner[0]]} "
-                  f"| {len(results)} | {counts[0]} | {counts[1]} | {counts[2]} | "
-                  f"{mean_return:.1f} |")
-
+            rows.append(f"| {name} | ({corner[0]:+.0f}, {corner[1]:+.0f}), {SIDE[corner[0]]} "
+                        f"| {len(results)} | {counts[0]} | {counts[1]} | {counts[2]} | "
+                        f"{mean_return:.1f} |")
+    print(f"{args.tasks} fresh tasks (seed {args.seed}) per run, deterministic actions.\n")
+    print("| run | G1's corner (x, y) | tasks | reach G1 | reach G2 | reach G3 | mean return |")
+    print("|---|---|--:|--:|--:|--:|--:|")
+    print("\n".join(rows))
 
 if __name__ == "__main__":
     main()
