@@ -5,9 +5,11 @@
 // double, the result is Eigen's product bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include <hyperx/nn/gemm.hpp>
 
@@ -191,13 +193,36 @@ TEST(Products, TheKernelWritesNothingForAnEmptyResult) {
     float guard[4] = {1, 2, 3, 4};
     const rk::View bv{b.data(), 1, b.outerStride()};
     for (const bool accumulate : {false, true}) {
-      rk::product(0, 0, 5000, a.data(), 64, bv, guard, 1, accumulate, nullptr);
-      rk::product(0, 64, 5000, a.data(), 64, bv, guard, 1, accumulate, nullptr);   // in blocks
-      rk::product(64, 0, 5000, a.data(), 64, bv, guard, 64, accumulate, nullptr);  // in blocks
+      rk::product(0, 0, 5000, a.data(), 64, bv, guard, 1, accumulate, nullptr, 0);
+      rk::product(0, 64, 5000, a.data(), 64, bv, guard, 1, accumulate, nullptr, 0);   // in blocks
+      rk::product(64, 0, 5000, a.data(), 64, bv, guard, 64, accumulate, nullptr, 0);  // in blocks
       EXPECT_EQ(rk::scratch_size(0, 64, 5000, accumulate), 0);
       EXPECT_EQ(rk::scratch_size(64, 0, 5000, accumulate), 0);
     }
     EXPECT_EQ(guard[0] + guard[1] + guard[2] + guard[3], 10);
+  });
+}
+
+// A deep gemm_add given less scratch than it asks for (none, or one float short) runs in one
+// pass: the same bits as with its scratch, and nothing written beyond what it was given.
+TEST(Products, ADeepGemmAddWithTooLittleScratchIsTheSame) {
+  with_each_kernel([] {
+    const Index m = 40, k = 3000, n = 10;
+    const Matrix<float> a = Matrix<float>::Random(m, k), b = Matrix<float>::Random(k, n);
+    const Matrix<float> c0 = Matrix<float>::Random(m, n);
+    const rk::View bv{b.data(), 1, b.outerStride()};
+    const Index wanted = rk::scratch_size(m, n, k, true);
+    std::vector<float> scratch(std::size_t(std::max<Index>(wanted, 1)) + 1, -7.0f);
+    Matrix<float> with = c0;
+    rk::product(m, n, k, a.data(), m, bv, with.data(), m, true, scratch.data(), wanted);
+    for (const Index given : {Index(0), std::max<Index>(wanted - 1, 0)}) {
+      std::fill(scratch.begin(), scratch.end(), -7.0f);
+      Matrix<float> short_of = c0;
+      rk::product(m, n, k, a.data(), m, bv, short_of.data(), m, true,
+                  given > 0 ? scratch.data() : nullptr, given);
+      EXPECT_EQ(short_of, with) << "scratch of " << given << " floats";
+      EXPECT_TRUE(std::all_of(scratch.begin(), scratch.end(), [](float x) { return x == -7.0f; }));
+    }
   });
 }
 

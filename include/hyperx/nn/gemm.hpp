@@ -155,10 +155,10 @@ bool register_product(Dst& dst, const Lhs& a_lhs, const Rhs& a_rhs, bool accumul
         bool(R::Flags & RowMajorBit)
             ? register_kernel::View{rhs.data(), rhs.outerStride(), rhs.innerStride()}
             : register_kernel::View{rhs.data(), rhs.innerStride(), rhs.outerStride()};
-    float* scratch =
-        thread_buffers<float>().scratch(register_kernel::scratch_size(m, n, k, accumulate));
-    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate,
-                             scratch);
+    const Index floats = register_kernel::scratch_size(m, n, k, accumulate);
+    float* scratch = thread_buffers<float>().scratch(floats);
+    register_kernel::product(m, n, k, a, lda, b, dst.data(), dst.outerStride(), accumulate, scratch,
+                             floats);
     return true;
   }
 }

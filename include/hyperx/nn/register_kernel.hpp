@@ -269,12 +269,13 @@ inline Index depth_block(Index m, Index n) {
 /// Whether a product goes through its depth in blocks: when it is deeper than two.
 inline bool in_blocks(Index m, Index n, Index k) { return k > 2 * depth_block(m, n); }
 
-/// `scratch` holds the partial sums of a deep gemm_add (m x n floats, see scratch_size()).
+/// `scratch` (`scratch_floats` floats) holds the partial sums of a deep gemm_add (m x n, see
+/// scratch_size()). With less, the product runs in one pass: the blocks only change its speed.
 template <bool Accumulate>
 HYPERX_AVX2 void product(Index m, Index n, Index k, const float* a, Index lda, View b, float* c,
-                         Index ldc, float* scratch) {
+                         Index ldc, float* scratch, Index scratch_floats) {
   const Index block = depth_block(m, n);
-  if (!in_blocks(m, n, k)) {
+  if (!in_blocks(m, n, k) || (Accumulate && scratch_floats < m * n)) {
     tiles<Accumulate ? Mode::add : Mode::set>(m, n, k, a, lda, b, c, ldc);
     return;
   }
@@ -408,11 +409,13 @@ inline Index scratch_size([[maybe_unused]] Index m, [[maybe_unused]] Index n,
 
 /// C = A B (accumulate = false) or C += A B (true) with the chosen kernel: A is m x k
 /// column-major (leading dimension lda), B a k x n View, C m x n column-major (ldc), and
-/// `scratch` at least scratch_size(m, n, k, accumulate) floats, asked under the same choice of
-/// kernel (it may be null where that is 0). Only where available().
+/// `scratch` the caller's `scratch_floats` floats (null and 0 for none). With fewer than
+/// scratch_size(m, n, k, accumulate) the product is the same, bit for bit, only slower. Only
+/// where available().
 inline void product(Index m, Index n, Index k, [[maybe_unused]] const float* a,
                     [[maybe_unused]] Index lda, [[maybe_unused]] View b, float* c, Index ldc,
-                    bool accumulate, [[maybe_unused]] float* scratch) {
+                    bool accumulate, [[maybe_unused]] float* scratch,
+                    [[maybe_unused]] Index scratch_floats) {
   if (k == 0) {
     // The empty chain: +0 in every entry, C + (+0) when accumulating. A's storage may be null
     // then, and the tiles' pointer arithmetic (a + i) is not run on it.
@@ -430,9 +433,9 @@ inline void product(Index m, Index n, Index k, [[maybe_unused]] const float* a,
       return;
     case Isa::avx2:
       if (accumulate)
-        detail::avx2::product<true>(m, n, k, a, lda, b, c, ldc, scratch);
+        detail::avx2::product<true>(m, n, k, a, lda, b, c, ldc, scratch, scratch_floats);
       else
-        detail::avx2::product<false>(m, n, k, a, lda, b, c, ldc, scratch);
+        detail::avx2::product<false>(m, n, k, a, lda, b, c, ldc, scratch, scratch_floats);
       return;
     case Isa::none: break;
   }
